@@ -1,0 +1,24 @@
+# Each model config sets `monitor` / `monitor_mode` (e.g. val/mask_map50, max).
+model_checkpoint:
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  filename: "best-{epoch:03d}"
+  monitor: ${model.monitor}
+  mode: ${model.monitor_mode}
+  save_last: true
+  save_top_k: 1
+  auto_insert_metric_name: false
+early_stopping:
+  _target_: lightning.pytorch.callbacks.EarlyStopping
+  monitor: ${model.monitor}
+  mode: ${model.monitor_mode}
+  patience: 100
+  check_finite: true
+lr_monitor:
+  _target_: lightning.pytorch.callbacks.LearningRateMonitor
+  logging_interval: step
+run_summary:
+  _target_: training.callbacks.RunSummary
+  output_dir: ${paths.output_dir}
+  monitor: ${model.monitor}
+  mode: ${model.monitor_mode}

@@ -1,0 +1,13 @@
+_target_: lightning.pytorch.Trainer
+default_root_dir: ${paths.output_dir}
+accelerator: auto
+devices: 1
+min_epochs: 1
+max_epochs: 100
+precision: 32-true
+log_every_n_steps: 10
+check_val_every_n_epoch: 1
+deterministic: false
+enable_progress_bar: true
+num_sanity_val_steps: 0
+gradient_clip_val: null

@@ -1,0 +1,1 @@
+"""One module per report; each exposes ``run(cfg) -> Path`` (the Markdown file it wrote)."""

@@ -1,0 +1,81 @@
+"""Callbacks shared by every training pipeline: curves PNG from ``metrics.csv`` and an end-of-run summary."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+from lightning.pytorch.callbacks import Callback
+
+
+def plot_metrics_csv(csv_path: Path, png_path: Path) -> Path | None:
+    """Plot every numeric column of a Lightning ``metrics.csv`` against step/epoch (ultralytics' results.png)."""
+    if not csv_path.exists():
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with open(csv_path) as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return None
+    keys = [k for k in rows[0] if k not in ("step", "epoch") and not k.startswith("lr-")]
+    series = {}
+    for k in keys:
+        pts = [(float(r["step"] or 0), float(r[k])) for r in rows if r.get(k) not in (None, "")]
+        if pts:
+            series[k] = pts
+    if not series:
+        return None
+    n = len(series)
+    cols = min(4, n)
+    nrows = math.ceil(n / cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(4 * cols, 3 * nrows), squeeze=False)
+    for ax, (k, pts) in zip(axes.flat, series.items()):
+        xs, ys = zip(*pts)
+        ax.plot(xs, ys, marker="." if len(xs) < 50 else None)
+        ax.set_title(k, fontsize=9)
+        ax.set_xlabel("step", fontsize=8)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=100)
+    plt.close(fig)
+    return png_path
+
+
+class RunSummary(Callback):
+    """At the end of fit: write ``results.png`` from ``metrics.csv`` and print where everything is."""
+
+    def __init__(self, output_dir: str, monitor: str | None = None, mode: str = "max"):
+        self.output_dir = Path(output_dir)
+        self.monitor = monitor
+        self.mode = mode
+
+    def on_fit_end(self, trainer, pl_module) -> None:
+        if trainer.global_rank != 0 or trainer.sanity_checking:
+            return
+        png = plot_metrics_csv(self.output_dir / "metrics.csv", self.output_dir / "results.png")
+        ckpt = trainer.checkpoint_callback
+        best = getattr(ckpt, "best_model_path", "") if ckpt else ""
+        score = getattr(ckpt, "best_model_score", None) if ckpt else None
+        lines = [
+            "",
+            "=" * 72,
+            f"run folder     : {self.output_dir}",
+            f"epochs, steps  : {trainer.current_epoch}, {trainer.global_step}",
+        ]
+        if self.monitor:
+            lines.append(f"best {self.monitor:<9}: {float(score):.4f}" if score is not None else f"best {self.monitor}: n/a")
+        lines += [
+            f"best checkpoint: {best or 'n/a'}",
+            f"metrics        : {self.output_dir / 'metrics.csv'}",
+            f"curves         : {png or 'n/a'}",
+            f"rerun          : {self.output_dir / 'run.rrd'}",
+            "=" * 72,
+        ]
+        print("\n".join(lines))
