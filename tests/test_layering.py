@@ -1,0 +1,35 @@
+"""The dependency direction of DESIGN.md: inference runs from exported models, never from training."""
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _imports(pkg: str) -> set[tuple[str, str]]:
+    found = set()
+    for path in (ROOT / pkg).rglob("*.py"):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                found |= {(str(path), a.name.split(".")[0]) for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                found.add((str(path), node.module.split(".")[0]))
+    return found
+
+
+def test_inference_never_imports_training():
+    bad = [p for p, mod in _imports("inference") if mod == "training"]
+    assert not bad, f"inference/ imports training/: {bad}"
+
+
+def test_data_packages_do_not_import_training():
+    for pkg in ("sim_datagen", "datasets"):
+        bad = [p for p, mod in _imports(pkg) if mod in ("training", "inference", "evaluation")]
+        assert not bad, f"{pkg}/ imports a downstream package: {bad}"
+
+
+def test_every_package_has_a_docstring():
+    for pkg in ("sim_datagen", "datasets", "training", "inference", "evaluation"):
+        doc = ast.get_docstring(ast.parse((ROOT / pkg / "__init__.py").read_text()))
+        assert doc and len(doc) > 80, pkg
