@@ -339,7 +339,8 @@ def _read_image(path: Path, raw: dict, load_image: bool) -> tuple[np.ndarray | N
     try:
         if data:
             source = f"{path}: the embedded imageData"
-            im = PIL.Image.open(io.BytesIO(base64.b64decode(data, validate=True)))
+            blob = base64.b64decode(data, validate=True)
+            opener = lambda: PIL.Image.open(io.BytesIO(blob))  # noqa: E731
         else:
             if not isinstance(ref, str) or not ref:
                 raise DataError(f"{path}: no imageData and no imagePath; set imagePath to the image file")
@@ -347,18 +348,20 @@ def _read_image(path: Path, raw: dict, load_image: bool) -> tuple[np.ndarray | N
             source = f"{path}: image {image_path} (its imagePath {ref!r})"
             if not image_path.is_file():
                 raise DataError(f"{source} is missing; put the image beside the JSON or fix imagePath")
-            im = PIL.Image.open(image_path)
-        with im:
+            opener = lambda: PIL.Image.open(image_path)  # noqa: E731
+        with opener() as im:
             if load_image:
                 if image_path is not None:
-                    im = PIL.ImageOps.exif_transpose(im)
+                    im = PIL.ImageOps.exif_transpose(im)  # as labelme does for image files
                 image = np.asarray(im.convert("RGB"), dtype=np.uint8)
                 height, width = image.shape[:2]
-            else:
+            else:  # header + EXIF only, then a checksum pass (PIL's verify) without decoding pixels
                 image = None
                 width, height = im.size
                 if image_path is not None and im.getexif().get(0x0112, 1) in (5, 6, 7, 8):
                     width, height = height, width  # EXIF says rotated by 90 degrees
+        if not load_image:
+            with opener() as im:
                 im.verify()
     except DataError:
         raise
