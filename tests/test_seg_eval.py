@@ -1,0 +1,88 @@
+"""evaluation.coco_eval: pycocotools mask AP per class, greedy IoU-0.5 matching, precision/recall."""
+
+import numpy as np
+import pytest
+
+from evaluation.coco_eval import ImageEval, evaluate, masks_to_rles, match_predictions
+
+H, W = 60, 80
+NAMES = ["a", "b", "c"]
+
+
+def rect(x1, y1, x2, y2) -> np.ndarray:
+    m = np.zeros((H, W), bool)
+    m[y1:y2, x1:x2] = True
+    return m
+
+
+def image(image_id, gt, gt_cls, pred=(), pred_cls=(), scores=()) -> ImageEval:
+    return ImageEval(
+        image_id=image_id,
+        height=H,
+        width=W,
+        gt_rles=masks_to_rles(np.array(gt, bool).reshape(-1, H, W)),
+        gt_classes=np.array(gt_cls, np.int64),
+        pred_rles=masks_to_rles(np.array(pred, bool).reshape(-1, H, W)),
+        pred_classes=np.array(pred_cls, np.int64),
+        pred_scores=np.array(scores, np.float32),
+    )
+
+
+def test_perfect_predictions_score_one():
+    gts = [rect(0, 0, 20, 20), rect(30, 10, 60, 40), rect(5, 40, 25, 58)]
+    images = [
+        image(1, gts, [0, 1, 2], gts, [0, 1, 2], [0.9, 0.8, 0.7]),
+        image(2, gts[:1], [0], gts[:1], [0], [0.95]),
+    ]
+    m = evaluate(images, NAMES, pr_conf=0.25)
+    assert m["map50"] == pytest.approx(1.0) and m["map"] == pytest.approx(1.0)
+    assert m["per_class_map50"] == pytest.approx([1.0, 1.0, 1.0])
+    assert m["precision"] == pytest.approx(1.0) and m["recall"] == pytest.approx(1.0)
+    assert m["n_gt"] == [2, 1, 1]
+
+
+def test_known_average_precision_and_pr_at_confidence():
+    # class 0: two GT; predictions TP (0.9), FP (0.8, off target), TP (0.7).
+    g1, g2 = rect(0, 0, 20, 20), rect(40, 20, 70, 50)
+    preds = [g1, rect(20, 50, 30, 60), g2]
+    m = evaluate([image(1, [g1, g2], [0, 0], preds, [0, 0, 0], [0.9, 0.8, 0.7])], NAMES, pr_conf=0.75)
+    # COCO 101-point interpolated AP: precision 1 up to recall 0.5 (51 points), 2/3 above it (50 points)
+    assert m["per_class_map50"][0] == pytest.approx((51 + 50 * 2 / 3) / 101, abs=1e-4)
+    assert np.isnan(m["per_class_map50"][1]) and np.isnan(m["per_class_map50"][2])  # no ground truth
+    assert m["map50"] == pytest.approx(m["per_class_map50"][0], abs=1e-4)
+    assert m["precision"] == pytest.approx(0.5) and m["recall"] == pytest.approx(0.5)
+    low = evaluate([image(1, [g1, g2], [0, 0], preds, [0, 0, 0], [0.9, 0.8, 0.7])], NAMES, pr_conf=0.5)
+    assert low["precision"] == pytest.approx(2 / 3) and low["recall"] == pytest.approx(1.0)
+
+
+def test_map50_95_is_lower_for_loose_masks_and_wrong_class_never_matches():
+    g = rect(10, 10, 50, 50)  # 40x40
+    loose = rect(10, 10, 50, 60)  # IoU 0.8: a TP at 0.5..0.8, a miss above
+    m = evaluate([image(1, [g], [1], [loose], [1], [0.9])], NAMES)
+    assert m["per_class_map50"][1] == pytest.approx(1.0)
+    assert m["per_class_map"][1] == pytest.approx(7 / 10, abs=1e-3)  # thresholds .50 .. .80 pass
+    wrong = evaluate([image(1, [g], [1], [g], [2], [0.9])], NAMES)
+    assert wrong["per_class_map50"][1] == 0.0 and wrong["recall"] == 0.0
+
+
+def test_greedy_matching_counts_duplicates_as_false_positives():
+    g = rect(10, 10, 40, 40)
+    near = rect(11, 10, 40, 40)
+    scores, classes, tp = match_predictions([image(1, [g], [0], [near, g], [0, 0], [0.6, 0.9])])
+    np.testing.assert_array_equal(scores, np.array([0.9, 0.6], np.float32))
+    np.testing.assert_array_equal(tp, [True, False])
+    assert classes.tolist() == [0, 0]
+
+
+def test_best_f1_confidence_picks_a_threshold_above_false_positives():
+    g1, g2 = rect(0, 0, 20, 20), rect(40, 20, 70, 50)
+    fps = [rect(20 + i, 50, 30 + i, 60) for i in range(4)]
+    im = image(1, [g1, g2], [0, 0], [g1, g2, *fps], [0] * 6, [0.9, 0.85, 0.3, 0.2, 0.1, 0.05])
+    m = evaluate([im], NAMES, pr_conf="best_f1")
+    assert 0.3 < m["conf"] <= 0.85
+    assert m["precision"] == pytest.approx(1.0) and m["recall"] == pytest.approx(1.0)
+
+
+def test_no_predictions_gives_zero_not_an_error():
+    m = evaluate([image(1, [rect(0, 0, 10, 10)], [0])], NAMES)
+    assert m["map50"] == 0.0 and m["precision"] == 0.0 and m["recall"] == 0.0
