@@ -1,0 +1,283 @@
+"""LR/HR image pairs for super-resolution training: a Dataset of random patches, one of whole images, a DataModule.
+
+Two sources:
+
+* ``pairs``  -- synthetic scenes ``<root>/scene_XXXXXX/{rgb_lr.png, rgb.png}`` listed by ``<root>/splits/{split}.txt``.
+* ``folder`` -- ANY folder of images (searched recursively). Each image is the HR; its LR is made once at load time
+  by the same degradation as the generator (Gaussian blur -> Gaussian noise -> downscale by k), seeded per image,
+  so validation and test pairs are reproducible. The folder is split 7:2:1 by a seeded permutation.
+
+Items are RGB float tensors in [0, 1]; the LightningModule picks the Y channel itself when it works on Y.
+Bad input: files that are not images are skipped and reported in one summary warning; grayscale, 16-bit and
+alpha images are converted to 8-bit RGB; images smaller than a patch are reflect-padded (and counted).
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import albumentations as A
+import cv2
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from datasets.errors import ConfigError, DataError
+
+log = logging.getLogger(__name__)
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
+
+
+# --------------------------------------------------------------------------- image I/O and degradation
+def load_rgb(path: Path) -> np.ndarray | None:
+    """8-bit RGB (H, W, 3) from any image file OpenCV reads; gray/alpha/16-bit converted; None if unreadable."""
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None or img.size == 0:
+        return None
+    if img.dtype == np.uint16:
+        img = (img / 257.0).round().astype(np.uint8)
+    elif img.dtype != np.uint8:
+        img = cv2.normalize(img.astype(np.float32), None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+    if img.ndim == 2 or img.shape[2] == 1:
+        return cv2.cvtColor(img.reshape(img.shape[:2]), cv2.COLOR_GRAY2RGB)
+    if img.shape[2] == 4:
+        return cv2.cvtColor(img, cv2.COLOR_BGRA2RGB)
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+def degrade(hr: np.ndarray, scale: int, blur_sigma: float, noise_sigma: float, seed: int) -> np.ndarray:
+    """HR uint8 (kH, kW, 3) -> LR uint8 (H, W, 3): Gaussian blur, additive Gaussian noise (in 0..255), area downscale."""
+    img = hr.astype(np.float32)
+    if blur_sigma > 0:
+        img = cv2.GaussianBlur(img, (0, 0), sigmaX=blur_sigma, sigmaY=blur_sigma, borderType=cv2.BORDER_REFLECT)
+    if noise_sigma > 0:
+        img = img + np.random.default_rng(seed).normal(0.0, noise_sigma, img.shape).astype(np.float32)
+    h, w = hr.shape[0] // scale, hr.shape[1] // scale
+    img = cv2.resize(np.clip(img, 0, 255), (w, h), interpolation=cv2.INTER_AREA)
+    return np.clip(img.round(), 0, 255).astype(np.uint8)
+
+
+def crop_to_multiple(hr: np.ndarray, scale: int) -> np.ndarray:
+    h, w = hr.shape[:2]
+    return hr[: h - h % scale, : w - w % scale]
+
+
+@dataclass
+class LoadReport:
+    """What happened to the files of one split; ``warn()`` prints it as ONE summary line."""
+
+    split: str
+    skipped: list[str] = field(default_factory=list)
+    converted: int = 0
+    padded: int = 0
+
+    def warn(self) -> None:
+        parts = []
+        if self.skipped:
+            shown = ", ".join(self.skipped[:5]) + (f" (+{len(self.skipped) - 5} more)" if len(self.skipped) > 5 else "")
+            parts.append(f"skipped {len(self.skipped)} unreadable/mismatched file(s): {shown}")
+        if self.padded:
+            parts.append(f"reflect-padded {self.padded} image(s) smaller than a patch")
+        if parts:
+            warnings.warn(f"SR data [{self.split}]: " + "; ".join(parts), stacklevel=2)
+
+
+def read_split(root: Path, split: str) -> list[Path]:
+    """Scene folders listed in ``root/splits/<split>.txt`` (ids ``scene_000123``, ``000123`` or ``123``)."""
+    split_file = root / "splits" / f"{split}.txt"
+    if not split_file.exists():
+        raise DataError(f"{split_file} not found: the 'pairs' source needs splits/{{train,val,test}}.txt under {root}")
+    scenes = []
+    for line in split_file.read_text().splitlines():
+        sid = line.strip()
+        if not sid or sid.startswith("#"):
+            continue
+        candidates = [root / sid, root / f"scene_{sid}"]
+        if sid.isdigit():
+            candidates.append(root / f"scene_{int(sid):06d}")
+        scenes.append(next((c for c in candidates if c.is_dir()), candidates[0]))
+    return scenes
+
+
+def load_scene_pairs(root: Path, split: str, scale: int) -> tuple[list[tuple[np.ndarray, np.ndarray]], LoadReport]:
+    report = LoadReport(split)
+    pairs = []
+    for scene in read_split(root, split):
+        lr, hr = load_rgb(scene / "rgb_lr.png"), load_rgb(scene / "rgb.png")
+        if lr is None or hr is None:
+            report.skipped.append(f"{scene.name} (rgb_lr.png/rgb.png missing or unreadable)")
+            continue
+        if hr.shape[:2] != (lr.shape[0] * scale, lr.shape[1] * scale):
+            report.skipped.append(f"{scene.name} (rgb.png {hr.shape[1]}x{hr.shape[0]} is not x{scale} of rgb_lr.png)")
+            continue
+        pairs.append((lr, hr))
+    return pairs, report
+
+
+def list_folder_images(root: Path) -> tuple[list[Path], list[str]]:
+    """Sorted image files under ``root`` and the names of the other files (skipped)."""
+    files = sorted(p for p in root.rglob("*") if p.is_file() and not p.name.startswith("."))
+    images = [p for p in files if p.suffix.lower() in IMAGE_SUFFIXES]
+    others = [str(p.relative_to(root)) for p in files if p.suffix.lower() not in IMAGE_SUFFIXES]
+    return images, others
+
+
+def split_folder(images: list[Path], seed: int, fractions=(0.7, 0.2, 0.1)) -> dict[str, list[Path]]:
+    """Seeded 7:2:1 split; with fewer than 3 images every split uses all of them (a smoke-test folder)."""
+    if len(images) < 3:
+        return {"train": images, "val": images, "test": images}
+    order = np.random.default_rng(seed).permutation(len(images))
+    n_val = max(1, round(fractions[1] * len(images)))
+    n_test = max(1, round(fractions[2] * len(images)))
+    n_train = len(images) - n_val - n_test
+    idx = {"train": order[:n_train], "val": order[n_train : n_train + n_val], "test": order[n_train + n_val :]}
+    return {k: [images[i] for i in sorted(v)] for k, v in idx.items()}
+
+
+# --------------------------------------------------------------------------- datasets
+def to_tensor(img: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(np.ascontiguousarray(img.transpose(2, 0, 1))).float().div_(255.0)
+
+
+def pad_to(lr: np.ndarray, hr: np.ndarray, size: int, scale: int) -> tuple[np.ndarray, np.ndarray]:
+    """Reflect-pad the pair so the LR is at least ``size`` x ``size``."""
+    ph, pw = max(0, size - lr.shape[0]), max(0, size - lr.shape[1])
+    if ph == 0 and pw == 0:
+        return lr, hr
+    lr = np.pad(lr, ((0, ph), (0, pw), (0, 0)), mode="reflect" if min(lr.shape[:2]) > 1 else "edge")
+    hr = np.pad(hr, ((0, ph * scale), (0, pw * scale), (0, 0)), mode="reflect" if min(hr.shape[:2]) > 1 else "edge")
+    return lr, hr
+
+
+class SRPatchDataset(Dataset):
+    """Random aligned patches: LR (3, p, p) and HR (3, kp, kp), with the same flip/rot90 applied to both."""
+
+    def __init__(self, pairs, scale: int, patch_size: int = 48, patches_per_image: int = 16, augment: bool = True):
+        self.scale, self.patch, self.per_image = scale, patch_size, patches_per_image
+        self.pairs = [pad_to(lr, hr, patch_size, scale) for lr, hr in pairs]
+        self.augment = (
+            A.Compose(
+                [A.HorizontalFlip(p=0.5), A.VerticalFlip(p=0.5), A.RandomRotate90(p=0.5)],
+                additional_targets={"hr": "image"},
+                is_check_shapes=False,  # LR and HR differ in size by design; D4 ops do not care
+            )
+            if augment
+            else None
+        )
+
+    def __len__(self) -> int:
+        return len(self.pairs) * self.per_image
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        lr, hr = self.pairs[i // self.per_image]
+        p, k = self.patch, self.scale
+        y = np.random.randint(0, lr.shape[0] - p + 1)
+        x = np.random.randint(0, lr.shape[1] - p + 1)
+        lr_patch = lr[y : y + p, x : x + p]
+        hr_patch = hr[y * k : (y + p) * k, x * k : (x + p) * k]
+        if self.augment is not None:
+            out = self.augment(image=lr_patch, hr=hr_patch)
+            lr_patch, hr_patch = out["image"], out["hr"]
+        return {"lr": to_tensor(lr_patch), "hr": to_tensor(hr_patch)}
+
+
+class SRImageDataset(Dataset):
+    """Whole LR (3, H, W) / HR (3, kH, kW) images for validation and test (batch size 1: sizes may differ)."""
+
+    def __init__(self, pairs):
+        self.pairs = pairs
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        lr, hr = self.pairs[i]
+        return {"lr": to_tensor(lr), "hr": to_tensor(hr)}
+
+
+# --------------------------------------------------------------------------- DataModule
+class SRDataModule(L.LightningDataModule):
+    """LR/HR pairs from synthetic scenes (``source=pairs``) or any image folder (``source=folder``)."""
+
+    def __init__(
+        self,
+        root: str,
+        source: str = "pairs",
+        scale: int = 2,
+        patch_size: int = 48,
+        patches_per_image: int = 16,
+        batch_size: int = 16,
+        num_workers: int = 0,
+        augment: bool = True,
+        blur_sigma: float = 1.0,
+        noise_sigma: float = 2.0,
+        max_val_images: int | None = None,
+        seed: int = 0,
+    ):
+        super().__init__()
+        if source not in ("pairs", "folder"):
+            raise ConfigError(f"data.source={source!r}: use 'pairs' (synthetic scenes) or 'folder' (any images)")
+        if int(scale) < 2:
+            raise ConfigError(f"data.scale={scale}: the upscaling factor must be an integer >= 2")
+        self.root, self.source, self.scale = Path(root), source, int(scale)
+        self.patch_size, self.patches_per_image = int(patch_size), int(patches_per_image)
+        self.batch_size, self.num_workers, self.augment = int(batch_size), int(num_workers), bool(augment)
+        self.blur_sigma, self.noise_sigma = float(blur_sigma), float(noise_sigma)
+        self.max_val_images, self.seed = max_val_images, int(seed)
+        self.pairs: dict[str, list] = {}
+
+    @property
+    def data_version(self) -> str:
+        counts = "/".join(str(len(self.pairs.get(s, []))) for s in ("train", "val", "test"))
+        degr = "" if self.source == "pairs" else f", degraded blur={self.blur_sigma} noise={self.noise_sigma}"
+        return f"{self.root.parent.name}/{self.root.name} ({self.source}{degr}; train/val/test {counts})"
+
+    def load_split(self, split: str) -> list[tuple[np.ndarray, np.ndarray]]:
+        if not self.root.is_dir():
+            raise DataError(f"data.root={self.root} is not a folder; generate data (python -m sim_datagen) or point it at images")
+        if self.source == "pairs":
+            pairs, report = load_scene_pairs(self.root, split, self.scale)
+        else:
+            pairs, report = self._load_folder_split(split)
+        report.padded = sum(1 for lr, _ in pairs if min(lr.shape[:2]) < self.patch_size) if split == "train" else 0
+        report.warn()
+        if not pairs:
+            raise DataError(f"no usable LR/HR pairs for split '{split}' under {self.root} (see the warning above)")
+        return pairs
+
+    def _load_folder_split(self, split: str):
+        images, others = list_folder_images(self.root)
+        report = LoadReport(split, skipped=list(others))
+        pairs = []
+        for path in split_folder(images, self.seed)[split]:
+            hr = load_rgb(path)
+            if hr is None or min(hr.shape[:2]) < self.scale:
+                report.skipped.append(str(path.relative_to(self.root)))
+                continue
+            hr = crop_to_multiple(hr, self.scale)
+            seed = self.seed * 1_000_003 + sum(map(ord, str(path.relative_to(self.root))))
+            pairs.append((degrade(hr, self.scale, self.blur_sigma, self.noise_sigma, seed), hr))
+        return pairs, report
+
+    def setup(self, stage: str | None = None) -> None:
+        wanted = {"fit": ("train", "val"), "validate": ("val",), "test": ("test",)}.get(stage, ("train", "val", "test"))
+        for split in wanted:
+            if split not in self.pairs:
+                self.pairs[split] = self.load_split(split)
+        if "val" in self.pairs and self.max_val_images:
+            self.pairs["val"] = self.pairs["val"][: int(self.max_val_images)]
+
+    def train_dataloader(self) -> DataLoader:
+        ds = SRPatchDataset(self.pairs["train"], self.scale, self.patch_size, self.patches_per_image, self.augment)
+        return DataLoader(ds, batch_size=self.batch_size, shuffle=True, num_workers=self.num_workers, drop_last=False)
+
+    def val_dataloader(self) -> DataLoader:
+        return DataLoader(SRImageDataset(self.pairs["val"]), batch_size=1, num_workers=self.num_workers)
+
+    def test_dataloader(self) -> DataLoader:
+        return DataLoader(SRImageDataset(self.pairs["test"]), batch_size=1, num_workers=self.num_workers)

@@ -1,0 +1,137 @@
+"""SR data: scene pairs via split files, any image folder degraded on the fly, aligned augmentation, bad input."""
+
+import cv2
+import numpy as np
+import pytest
+
+from datasets.errors import ConfigError, DataError
+from datasets.sr_data import SRDataModule, SRPatchDataset, degrade, load_rgb
+
+
+def _scene_image(h, w, seed):
+    rng = np.random.default_rng(seed)
+    img = np.full((h, w, 3), 60, np.uint8)
+    for _ in range(6):
+        x, y = int(rng.integers(0, w - 10)), int(rng.integers(0, h - 10))
+        cv2.rectangle(img, (x, y), (x + 20, y + 12), tuple(int(v) for v in rng.integers(0, 255, 3)), -1)
+    return img
+
+
+def _write(path, rgb):
+    cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+
+
+def _make_scenes(root, n=5, hw=(96, 128)):
+    (root / "splits").mkdir(parents=True)
+    ids = []
+    for i in range(n):
+        scene = root / f"scene_{i:06d}"
+        scene.mkdir()
+        hr = _scene_image(*hw, i)
+        _write(scene / "rgb.png", hr)
+        _write(scene / "rgb_lr.png", degrade(hr, 2, 1.0, 2.0, seed=i))
+        ids.append(scene.name)
+    (root / "splits" / "train.txt").write_text("\n".join(ids[:3]) + "\n")
+    (root / "splits" / "val.txt").write_text(f"{ids[3]}\n")
+    (root / "splits" / "test.txt").write_text("4\n")  # bare numeric ids resolve too
+    return ids
+
+
+def test_scene_pairs_and_patch_shapes(tmp_path):
+    _make_scenes(tmp_path)
+    dm = SRDataModule(str(tmp_path), source="pairs", scale=2, patch_size=16, patches_per_image=4, batch_size=5)
+    dm.setup("fit")
+    dm.setup("test")
+    assert [len(dm.pairs[s]) for s in ("train", "val", "test")] == [3, 1, 1]
+    batch = next(iter(dm.train_dataloader()))
+    assert batch["lr"].shape == (5, 3, 16, 16) and batch["hr"].shape == (5, 3, 32, 32)
+    assert 0.0 <= float(batch["lr"].min()) and float(batch["hr"].max()) <= 1.0
+    full = next(iter(dm.test_dataloader()))
+    assert full["lr"].shape == (1, 3, 48, 64) and full["hr"].shape == (1, 3, 96, 128)
+    assert "3/1/1" in dm.data_version
+
+
+def test_augmentation_is_applied_identically_to_lr_and_hr():
+    rng = np.random.default_rng(0)
+    hr = rng.integers(0, 255, (64, 64, 3)).astype(np.uint8)
+    lr = cv2.resize(hr, (32, 32), interpolation=cv2.INTER_AREA)  # exact 2x2 block means
+    ds = SRPatchDataset([(lr, hr)], scale=2, patch_size=16, patches_per_image=40, augment=True)
+    for i in range(40):
+        item = ds[i]
+        lr_p = item["lr"].numpy().transpose(1, 2, 0)
+        hr_p = item["hr"].numpy().transpose(1, 2, 0)
+        block_mean = hr_p.reshape(16, 2, 16, 2, 3).mean((1, 3))
+        assert np.abs(block_mean - lr_p).max() < 1.5 / 255
+
+
+def test_missing_split_file_is_one_clear_error(tmp_path):
+    with pytest.raises(DataError, match="splits"):
+        SRDataModule(str(tmp_path), source="pairs").setup("fit")
+
+
+def test_bad_scene_is_skipped_and_reported(tmp_path):
+    ids = _make_scenes(tmp_path)
+    (tmp_path / ids[1] / "rgb_lr.png").unlink()
+    _write(tmp_path / ids[2] / "rgb_lr.png", np.zeros((10, 10, 3), np.uint8))  # not x2 of rgb.png
+    dm = SRDataModule(str(tmp_path), source="pairs", patch_size=16)
+    with pytest.warns(UserWarning, match="skipped 2"):
+        dm.setup("fit")
+    assert len(dm.pairs["train"]) == 1
+
+
+def test_bad_config_values():
+    with pytest.raises(ConfigError, match="data.source"):
+        SRDataModule("x", source="zip")
+    with pytest.raises(ConfigError, match="data.scale"):
+        SRDataModule("x", scale=1)
+
+
+def test_folder_source_converts_gray_alpha_16bit_and_skips_non_images(tmp_path):
+    _write(tmp_path / "a.png", _scene_image(80, 100, 0))
+    cv2.imwrite(str(tmp_path / "gray.png"), _scene_image(80, 100, 1)[..., 0])
+    bgra = np.dstack([_scene_image(80, 100, 2), np.full((80, 100), 255, np.uint8)])
+    cv2.imwrite(str(tmp_path / "alpha.png"), bgra)
+    cv2.imwrite(str(tmp_path / "deep.png"), _scene_image(81, 101, 3).astype(np.uint16) * 257)  # odd size: cropped
+    (tmp_path / "notes.txt").write_text("not an image")
+    (tmp_path / "broken.png").write_bytes(b"\x89PNG garbage")
+    for name in ("gray.png", "alpha.png", "deep.png"):
+        img = load_rgb(tmp_path / name)
+        assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    dm = SRDataModule(str(tmp_path), source="folder", patch_size=16, noise_sigma=2.0)
+    with pytest.warns(UserWarning) as rec:
+        dm.setup()
+    message = " ".join(str(w.message) for w in rec)
+    assert "notes.txt" in message and "broken.png" in message
+    loaded = [p for s in ("train", "val", "test") for p in dm.pairs[s]]
+    assert len(loaded) == 4
+    for lr, hr in loaded:
+        assert hr.shape[0] == 2 * lr.shape[0] and hr.shape[1] == 2 * lr.shape[1]
+
+
+def test_folder_degradation_is_reproducible_and_blurs(tmp_path):
+    for i in range(3):
+        _write(tmp_path / f"{i}.png", _scene_image(64, 64, i))
+    a, b = SRDataModule(str(tmp_path), source="folder"), SRDataModule(str(tmp_path), source="folder")
+    a.setup("test")
+    b.setup("test")
+    assert np.array_equal(a.pairs["test"][0][0], b.pairs["test"][0][0])
+    hr = _scene_image(64, 64, 7)
+    plain = cv2.resize(hr, (32, 32), interpolation=cv2.INTER_AREA).astype(float)
+    soft = degrade(hr, 2, blur_sigma=2.0, noise_sigma=0.0, seed=0).astype(float)
+    assert np.abs(np.diff(soft, axis=1)).mean() < np.abs(np.diff(plain, axis=1)).mean()
+
+
+def test_images_smaller_than_a_patch_are_padded(tmp_path):
+    for i in range(3):
+        _write(tmp_path / f"{i}.png", _scene_image(40, 30, i))  # LR 20x15 < 48x48 patch
+    dm = SRDataModule(str(tmp_path), source="folder", patch_size=48, patches_per_image=2, batch_size=2)
+    with pytest.warns(UserWarning, match="padded"):
+        dm.setup("fit")
+    batch = next(iter(dm.train_dataloader()))
+    assert batch["lr"].shape == (2, 3, 48, 48) and batch["hr"].shape == (2, 3, 96, 96)
+
+
+def test_empty_folder_is_one_clear_error(tmp_path):
+    (tmp_path / "readme.md").write_text("nothing here")
+    with pytest.raises(DataError, match="no usable"):
+        SRDataModule(str(tmp_path), source="folder").setup("fit")

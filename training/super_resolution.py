@@ -1,0 +1,221 @@
+"""LightningModule for x k super-resolution with the improved SRCNN or the original SRCNN (``training/models/srcnn.py``).
+
+Colour handling (``channels``): ``y`` works on the luma Y = 0.299 R + 0.587 G + 0.114 B (full-range BT.601, OpenCV's
+YCrCb) as the paper does, and takes the chroma from the bicubic upscale. Because RGB <- YCbCr is linear with unit
+Y weight in every channel, "SR Y + bicubic CbCr" is exactly ``bicubic_rgb + (sr_y - Y(bicubic_rgb))``. ``rgb`` maps the
+three channels directly. Inputs/outputs are in [0, 1] (pixel / 255).
+
+Validation PSNR (the monitored ``val/psnr``) is a quick torch PSNR on Y with a ``scale``-pixel border crop, for
+model selection only; the reported PSNR/SSIM come from skimage in ``evaluation/reports/super_resolution.py``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+import torch.nn.functional as F
+from omegaconf import DictConfig, OmegaConf
+
+from datasets.errors import ConfigError
+from training.base import ExportableModule
+
+Y_WEIGHTS = (0.299, 0.587, 0.114)
+
+
+def rgb_to_y(rgb: torch.Tensor) -> torch.Tensor:
+    """(N, 3, H, W) -> (N, 1, H, W) full-range BT.601 luma."""
+    w = rgb.new_tensor(Y_WEIGHTS).view(1, 3, 1, 1)
+    return (rgb * w).sum(1, keepdim=True)
+
+
+def bicubic(lr: torch.Tensor, scale: int) -> torch.Tensor:
+    return F.interpolate(lr, scale_factor=scale, mode="bicubic", align_corners=False)
+
+
+def psnr_y(sr_rgb: torch.Tensor, hr_rgb: torch.Tensor, border: int) -> torch.Tensor:
+    """PSNR in dB per image on Y, ``border`` pixels cropped each side (inputs (N, 3, H, W) in [0, 1])."""
+    a, b = rgb_to_y(sr_rgb.clamp(0, 1)), rgb_to_y(hr_rgb)
+    if border:
+        a, b = a[..., border:-border, border:-border], b[..., border:-border, border:-border]
+    mse = (a - b).pow(2).flatten(1).mean(1).clamp_min(1e-10)
+    return -10.0 * torch.log10(mse)
+
+
+class SuperResolutionModule(ExportableModule):
+    """Trains ``net`` (a DictConfig with ``_target_`` in training.models.srcnn) to map LR patches to HR patches."""
+
+    def __init__(
+        self,
+        net: DictConfig,
+        scale: int = 2,
+        channels: str = "y",
+        loss: str = "l1",
+        lr: float = 1e-3,
+        weight_decay: float = 0.0,
+        lr_min_ratio: float = 0.1,
+        export_name: str = "srcnn",
+        monitor: str = "val/psnr",
+        monitor_mode: str = "max",
+        log_crops: bool = True,
+        crop_size: int = 128,
+    ):
+        super().__init__()
+        self.save_hyperparameters()
+        if channels not in ("y", "rgb"):
+            raise ConfigError(f"model.channels={channels!r}: use 'y' (luma only, chroma bicubic) or 'rgb'")
+        if loss not in ("l1", "mse"):
+            raise ConfigError(f"model.loss={loss!r}: use 'l1' or 'mse'")
+        self.scale, self.channels, self.export_name = int(scale), channels, export_name
+        net_cfg = OmegaConf.to_container(net, resolve=True) if isinstance(net, DictConfig) else dict(net)
+        self.net = hydra.utils.instantiate(net_cfg, channels=1 if channels == "y" else 3, scale=self.scale)
+        self.loss_fn = F.l1_loss if loss == "l1" else F.mse_loss
+        self.card_extras: dict = {}
+        self._val_psnr: list[torch.Tensor] = []
+        self._val_bicubic: list[torch.Tensor] = []
+
+    # ------------------------------------------------------------------ forward in RGB
+    def upscale(self, lr_rgb: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) -> (N, 3, kH, kW) in [0, 1] (unclamped), doing the Y/CbCr handling in ``y`` mode."""
+        if self.channels == "rgb":
+            return self.net(lr_rgb)
+        base = bicubic(lr_rgb, self.scale)
+        return base + (self.net(rgb_to_y(lr_rgb)) - rgb_to_y(base))
+
+    def forward(self, lr: torch.Tensor) -> torch.Tensor:
+        return self.net(lr)
+
+    # ------------------------------------------------------------------ training
+    def training_step(self, batch, batch_idx):
+        lr, hr = batch["lr"], batch["hr"]
+        if self.channels == "y":
+            lr, hr = rgb_to_y(lr), rgb_to_y(hr)
+        loss = self.loss_fn(self.net(lr), hr)
+        self.log("train/loss", loss, prog_bar=True, on_step=True, on_epoch=False)
+        return loss
+
+    def configure_optimizers(self):
+        opt = torch.optim.Adam(self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
+        t_max = max(1, int(self.trainer.estimated_stepping_batches)) if self.trainer else 1
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=t_max, eta_min=self.hparams.lr * self.hparams.lr_min_ratio)
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
+
+    # ------------------------------------------------------------------ validation / test
+    def _eval_step(self, batch, prefix: str, batch_idx: int):
+        lr, hr = batch["lr"], batch["hr"]
+        sr = self.upscale(lr)
+        base = bicubic(lr, self.scale)
+        self._val_psnr.append(psnr_y(sr, hr, self.scale))
+        self._val_bicubic.append(psnr_y(base, hr, self.scale))
+        if prefix == "val" and batch_idx == 0 and self.hparams.log_crops:
+            self._log_crops(lr[0], base[0], sr[0], hr[0])
+
+    def validation_step(self, batch, batch_idx):
+        self._eval_step(batch, "val", batch_idx)
+
+    def test_step(self, batch, batch_idx):
+        self._eval_step(batch, "test", batch_idx)
+
+    def _end_epoch(self, prefix: str) -> None:
+        if not self._val_psnr:
+            return
+        psnr = torch.cat(self._val_psnr).mean()
+        base = torch.cat(self._val_bicubic).mean()
+        self._val_psnr.clear()
+        self._val_bicubic.clear()
+        self.log(f"{prefix}/psnr", psnr, prog_bar=True)
+        self.log(f"{prefix}/psnr_bicubic", base)
+        self.log(f"{prefix}/psnr_gain", psnr - base, prog_bar=True)
+        if prefix == "val" and not self.trainer.sanity_checking:
+            self._record_val(float(psnr), float(base))
+
+    def _record_val(self, psnr: float, base: float) -> None:
+        best = self.card_extras.get("val_psnr_y")
+        if best is None or psnr > best:
+            self.card_extras.update(val_psnr_y=round(psnr, 3), val_psnr_y_bicubic=round(base, 3), epoch=self.current_epoch)
+        dm = getattr(self.trainer, "datamodule", None)
+        if dm is not None and hasattr(dm, "data_version"):
+            self.card_extras["data_version"] = dm.data_version
+
+    def on_validation_epoch_end(self) -> None:
+        self._end_epoch("val")
+
+    def on_test_epoch_end(self) -> None:
+        self._end_epoch("test")
+
+    def _log_crops(self, lr, base, sr, hr) -> None:
+        """Side-by-side LR (nearest) | bicubic | SR | HR crop of the first validation image, to rerun."""
+        from training.loggers import find_rerun
+
+        logger = find_rerun(self.trainer)
+        if logger is None or self.trainer.sanity_checking:
+            return
+        import rerun as rr
+
+        k, c = self.scale, self.hparams.crop_size
+        h, w = hr.shape[-2:]
+        c = min(c, h, w) // k * k
+        y0, x0 = (h - c) // 2 // k * k, (w - c) // 2 // k * k
+        lr_up = F.interpolate(lr[None], scale_factor=k, mode="nearest")[0]
+        tiles = [t[:, y0 : y0 + c, x0 : x0 + c] for t in (lr_up, base, sr, hr)]
+        strip = torch.cat(tiles, dim=2).clamp(0, 1).mul(255).round().byte().permute(1, 2, 0).cpu().numpy()
+        rec = logger.experiment
+        rec.set_time("step", sequence=int(self.global_step))
+        rec.log("val/crops_lr_bicubic_sr_hr", rr.Image(np.ascontiguousarray(strip)))
+
+    # ------------------------------------------------------------------ checkpoint + export
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        super().on_save_checkpoint(checkpoint)
+        checkpoint["sr_card_extras"] = dict(self.card_extras)
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        self.card_extras = dict(checkpoint.get("sr_card_extras", {}))
+
+    def export_onnx(self, out_dir: Path, name: str) -> dict:
+        """``out_dir/<name>.onnx``: input ``lr`` (1, c, H, W) float32 in [0, 1], output ``sr`` (1, c, kH, kW);
+        H and W are dynamic. The card says how to build the input and use the output."""
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        c = 1 if self.channels == "y" else 3
+        net = self.net.eval().cpu()
+        dummy = torch.rand(1, c, 60, 80)
+        tmp = out_dir / f".{name}.onnx.tmp"
+        with torch.no_grad():
+            torch.onnx.export(
+                net,
+                (dummy,),
+                str(tmp),
+                input_names=["lr"],
+                output_names=["sr"],
+                dynamic_axes={"lr": {0: "batch", 2: "height", 3: "width"}, "sr": {0: "batch", 2: "height_k", 3: "width_k"}},
+                opset_version=17,
+                dynamo=False,
+            )
+        os.replace(tmp, out_dir / f"{name}.onnx")
+        metrics = {k: v for k, v in self.card_extras.items() if k.startswith("val_")}
+        return {
+            "task": "super_resolution",
+            "architecture": type(self.net).__name__,
+            "net": OmegaConf.to_container(self.hparams.net, resolve=True)
+            if isinstance(self.hparams.net, DictConfig)
+            else dict(self.hparams.net),
+            "scale": self.scale,
+            "channels": self.channels,
+            "input": {"name": "lr", "shape": ["batch", c, "height", "width"], "dtype": "float32", "range": [0, 1]},
+            "output": {"name": "sr", "shape": ["batch", c, f"{self.scale}*height", f"{self.scale}*width"], "clip": [0, 1]},
+            "normalisation": "pixel / 255, no mean/std",
+            "colour": (
+                "input is the luma Y = 0.299R + 0.587G + 0.114B of the LR RGB image; chroma (CbCr) is upscaled "
+                "bicubically: rgb_out = bicubic_rgb + (sr_y - Y(bicubic_rgb))"
+                if self.channels == "y"
+                else "input and output are RGB"
+            ),
+            "y_weights": list(Y_WEIGHTS),
+            "metrics": metrics,
+            "metrics_note": "validation PSNR on Y (full-range BT.601) with a scale-pixel border crop, best epoch",
+            "data_version": self.card_extras.get("data_version", "unknown"),
+            "parameters": sum(p.numel() for p in self.net.parameters()),
+        }
