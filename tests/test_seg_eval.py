@@ -1,9 +1,15 @@
 """evaluation.coco_eval: pycocotools mask AP per class, greedy IoU-0.5 matching, precision/recall."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from evaluation.coco_eval import ImageEval, evaluate, masks_to_rles, match_predictions
+from datasets._masks import masks_to_boxes
+from datasets.coco import predictions_to_coco, to_coco
+from datasets.labelme import LabelmeSample
+from evaluation.coco_eval import evaluate as _evaluate
+from evaluation.coco_eval import match_predictions
 
 H, W = 60, 80
 NAMES = ["a", "b", "c"]
@@ -15,17 +21,34 @@ def rect(x1, y1, x2, y2) -> np.ndarray:
     return m
 
 
-def image(image_id, gt, gt_cls, pred=(), pred_cls=(), scores=()) -> ImageEval:
-    return ImageEval(
-        image_id=image_id,
+def image(image_id, gt, gt_cls, pred=(), pred_cls=(), scores=()):
+    masks = np.array(gt, bool).reshape(-1, H, W)
+    sample = LabelmeSample(
+        json_path=Path(f"img{image_id}.json"),
+        image=None,
+        masks=masks,
+        class_ids=np.array(gt_cls, np.int64),
+        labels=[NAMES[c] for c in gt_cls],
+        group_ids=list(range(len(gt_cls))),
+        boxes=masks_to_boxes(masks),
         height=H,
         width=W,
-        gt_rles=masks_to_rles(np.array(gt, bool).reshape(-1, H, W)),
-        gt_classes=np.array(gt_cls, np.int64),
-        pred_rles=masks_to_rles(np.array(pred, bool).reshape(-1, H, W)),
-        pred_classes=np.array(pred_cls, np.int64),
-        pred_scores=np.array(scores, np.float32),
     )
+    pred = np.array(pred, bool).reshape(-1, H, W)
+    return (
+        image_id,
+        sample,
+        predictions_to_coco(image_id, pred, np.array(scores), np.array(pred_cls, np.int64)),
+    )
+
+
+def coco(images):
+    gt = to_coco([s for _, s, _ in images], NAMES, [i for i, _, _ in images])
+    return gt, [r for _, _, res in images for r in res]
+
+
+def evaluate(images, names, **kw):
+    return _evaluate(*coco(images), names, **kw)
 
 
 def test_perfect_predictions_score_one():
@@ -68,7 +91,7 @@ def test_map50_95_is_lower_for_loose_masks_and_wrong_class_never_matches():
 def test_greedy_matching_counts_duplicates_as_false_positives():
     g = rect(10, 10, 40, 40)
     near = rect(11, 10, 40, 40)
-    scores, classes, tp = match_predictions([image(1, [g], [0], [near, g], [0, 0], [0.6, 0.9])])
+    scores, classes, tp = match_predictions(*coco([image(1, [g], [0], [near, g], [0, 0], [0.6, 0.9])]))
     np.testing.assert_array_equal(scores, np.array([0.9, 0.6], np.float32))
     np.testing.assert_array_equal(tp, [True, False])
     assert classes.tolist() == [0, 0]
