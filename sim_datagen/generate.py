@@ -1,0 +1,328 @@
+"""One scene, in memory: draw drugs and a look from the scene's own RNG, drop them into the tray, let physics
+settle the pile (re-drawing scenes that do not settle or spill), render RGB / depth / segmentation / amodal
+masks, and derive the labels (LabelMe polygons, meta.json with completeness and analytic grasps).
+
+Scene ``index`` uses ``np.random.default_rng([seed, index])``: its content does not depend on shards or order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from sim_datagen import gl  # noqa: F401
+from sim_datagen.art import package_texture
+from sim_datagen.catalog import DrugSpec, load_catalog
+from sim_datagen.cell import CellParams, Light, Look, Placement, body_name, build_cell_spec, camera_pose_cv
+from sim_datagen.grasps import GraspParams, image_grasps
+from sim_datagen.labels import degrade_lr, depth_to_mm, labelme_doc, polygons_from_mask
+from sim_datagen.render import SceneRenderer, project
+
+import mujoco  # noqa: E402  isort: skip
+
+LABELME_VERSION = "5.5.0"
+
+
+class SceneRejected(RuntimeError):
+    """A drawn scene that did not settle in time or spilled out of the tray."""
+
+
+@dataclass
+class Scene:
+    index: int
+    scene_id: str
+    seed: int
+    rgb: np.ndarray  # (H, W, 3) uint8
+    depth_mm: np.ndarray  # (H, W) uint16
+    rgb_lr: np.ndarray  # (H/2, W/2, 3) uint8
+    instance_map: np.ndarray  # (H, W) int32, 0 = background, k = group_id
+    labelme: dict
+    meta: dict
+    stats: dict = field(default_factory=dict)
+
+
+def scene_id(index: int) -> str:
+    return f"scene_{index:06d}"
+
+
+def _cell_params(cfg: DictConfig) -> CellParams:
+    sim = OmegaConf.to_container(cfg.sim, resolve=True)
+    keys = set(CellParams.__dataclass_fields__)
+    kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in sim.items() if k in keys}
+    return CellParams(**kw)
+
+
+def _grasp_params(cfg: DictConfig) -> GraspParams:
+    return GraspParams(**OmegaConf.to_container(cfg.grasps, resolve=True))
+
+
+def _random_quat(rng: np.random.Generator) -> np.ndarray:
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def _small_rotation_quat(rng: np.random.Generator, max_deg: float) -> np.ndarray:
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    a = math.radians(rng.uniform(0, max_deg))
+    return np.array([math.cos(a / 2), *(axis * math.sin(a / 2))])
+
+
+def draw_look(cfg: DictConfig, rng: np.random.Generator, p: CellParams) -> Look:
+    """Domain randomisation: tray/table colour, lighting, camera pose jitter."""
+    dr = cfg.randomize
+    lo, hi = dr.tray_brightness
+    base = rng.uniform(lo, hi)
+    tray = np.clip(base + rng.normal(0, dr.tray_tint, 3), 0, 1)
+    table = np.clip(rng.uniform(0.15, 0.5) + rng.normal(0, 0.05, 3), 0, 1)
+    lights = []
+    for i in range(int(rng.integers(dr.n_lights[0], dr.n_lights[1] + 1))):
+        pos = (rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(0.8, 1.5))
+        lights.append(
+            Light(
+                pos=pos,
+                dir=tuple(-np.asarray(pos) / np.linalg.norm(pos)),
+                diffuse=float(rng.uniform(*dr.light_diffuse)),
+                castshadow=bool(cfg.render.shadows and i == 0),
+            )
+        )
+    jitter = np.asarray(rng.uniform(-1, 1, 3)) * dr.camera_pos_jitter_m
+    cam_pos = (float(jitter[0]), float(jitter[1]), p.camera_height_m + float(jitter[2]))
+    cam_quat = _small_rotation_quat(rng, dr.camera_rot_jitter_deg)
+    return Look(
+        tray_rgb=tuple(tray),
+        table_rgb=tuple(table),
+        lights=lights,
+        ambient=float(rng.uniform(*dr.ambient)),
+        cam_pos=cam_pos,
+        cam_quat=tuple(cam_quat),
+    )
+
+
+def draw_drops(cfg: DictConfig, rng: np.random.Generator, catalog: list[DrugSpec], p: CellParams):
+    """1..10 drugs at random poses above the tray, stacked so no two bounding spheres intersect."""
+    n = int(rng.integers(cfg.min_drugs, cfg.max_drugs + 1))
+    classes = rng.integers(0, len(catalog), n)
+    fx, fy = cfg.drop.spawn_region_frac
+    sx, sy = p.tray_size_m
+    centre = rng.uniform(-1, 1, 2) * np.array([sx, sy]) * cfg.drop.centre_jitter_frac
+    placed: list[tuple[np.ndarray, float]] = []
+    drops = []
+    for c in classes:
+        spec = catalog[int(c)]
+        r = spec.bounding_radius_m
+        xy = centre + rng.uniform(-0.5, 0.5, 2) * np.array([sx * fx, sy * fy])
+        xy = np.clip(xy, [-sx / 2 + r * 0.7, -sy / 2 + r * 0.7], [sx / 2 - r * 0.7, sy / 2 - r * 0.7])
+        z = r + cfg.drop.min_height_m
+        for q, rq in placed:
+            dxy = np.linalg.norm(q[:2] - xy)
+            if dxy < r + rq + cfg.drop.gap_m:
+                z = max(z, q[2] + math.sqrt((r + rq + cfg.drop.gap_m) ** 2 - dxy**2))
+        pos = np.array([xy[0], xy[1], z])
+        placed.append((pos, r))
+        drops.append((int(c), pos, _random_quat(rng)))
+    return drops
+
+
+def _simulate(
+    model: mujoco.MjModel, data: mujoco.MjData, cfg: DictConfig, rng: np.random.Generator, n: int
+) -> float:
+    """Drop and settle; returns the settle time (simulated s). Raises SceneRejected."""
+    st = cfg.settle
+    # a slanted dispensing slot: everything slides in with a common horizontal velocity plus spin
+    heading = rng.uniform(0, 2 * math.pi)
+    speed = rng.uniform(0, cfg.drop.max_speed_mps)
+    for k in range(n):
+        adr = model.jnt_dofadr[k]
+        data.qvel[adr : adr + 2] = speed * np.array([math.cos(heading), math.sin(heading)]) + rng.normal(
+            0, 0.05, 2
+        )
+        data.qvel[adr + 3 : adr + 6] = rng.normal(0, cfg.drop.spin_radps, 3)
+    check_every = max(1, int(round(st.check_every_s / model.opt.timestep)))
+    need_calm = max(1, int(round(st.hold_s / st.check_every_s)))
+    max_steps = int(st.max_sim_s / model.opt.timestep)
+    min_steps = int(st.min_sim_s / model.opt.timestep)
+    calm = 0
+    step = 0
+    while step < max_steps:
+        mujoco.mj_step(model, data, nstep=check_every)
+        step += check_every
+        qv = data.qvel.reshape(n, 6)
+        if not np.isfinite(qv).all():
+            raise SceneRejected("physics diverged")
+        lin = np.linalg.norm(qv[:, :3], axis=1).max()
+        ang = np.linalg.norm(qv[:, 3:], axis=1).max()
+        calm = calm + 1 if (lin < st.lin_tol_mps and ang < st.ang_tol_radps) else 0
+        if calm >= need_calm and step >= min_steps:
+            return step * model.opt.timestep
+    raise SceneRejected(f"not settled within {st.max_sim_s} s")
+
+
+def _check_in_tray(data: mujoco.MjData, n: int, p: CellParams) -> None:
+    sx, sy = p.tray_size_m
+    pos = data.qpos.reshape(n, 7)[:, :3]
+    inside = (np.abs(pos[:, 0]) < sx / 2) & (np.abs(pos[:, 1]) < sy / 2) & (pos[:, 2] > 0) & (pos[:, 2] < 0.3)
+    if not inside.all():
+        raise SceneRejected(f"{int((~inside).sum())} object(s) left the tray")
+
+
+def _footprint(spec: DrugSpec, pos: np.ndarray, K: np.ndarray, T: np.ndarray, w: int, h: int, pad: int = 4):
+    """Conservative image box of a drug (projected bounding sphere)."""
+    uvz = project(pos[None], K, T)[0]
+    r_px = spec.bounding_radius_m * K[0, 0] / max(uvz[2] - spec.bounding_radius_m, 1e-3) + pad
+    return (int(uvz[0] - r_px), int(uvz[1] - r_px), int(uvz[0] + r_px), int(uvz[1] + r_px))
+
+
+class SceneGenerator:
+    """Holds the catalog and the one reusable renderer; ``generate(index)`` makes a Scene."""
+
+    def __init__(self, cfg: DictConfig, catalog: list[DrugSpec] | None = None):
+        self.cfg = cfg
+        self.catalog = catalog if catalog is not None else load_catalog(cfg.sim.catalog)
+        self.params = _cell_params(cfg)
+        self.grasp_params = _grasp_params(cfg)
+        self.renderer = SceneRenderer(self.params.width, self.params.height)
+
+    def generate(self, index: int, drops=None, look: Look | None = None) -> Scene:
+        """Scene ``index``. ``drops`` [(class_id, pos, quat), ...] and ``look`` override the random draw
+        (deterministic test scenes); with ``drops`` given, settling is still simulated."""
+        cfg = self.cfg
+        rng = np.random.default_rng([int(cfg.seed), int(index)])
+        p = self.params
+        for attempt in range(int(cfg.settle.max_redraws) + 1):
+            scene_look = look if look is not None else draw_look(cfg, rng, p)
+            scene_drops = drops if drops is not None else draw_drops(cfg, rng, self.catalog, p)
+            placements = []
+            for c, pos, quat in scene_drops:
+                spec = self.catalog[c]
+                tex = package_texture(
+                    spec, rng, cfg.render.tex_px, cfg.randomize.hue_jitter_deg, cfg.render.print_noise
+                )
+                placements.append(Placement(spec, tuple(pos), tuple(quat), tex))
+            model = build_cell_spec(placements, p, scene_look).compile()
+            data = mujoco.MjData(model)
+            try:
+                settle_s = _simulate(model, data, cfg, rng, len(placements))
+                _check_in_tray(data, len(placements), p)
+            except SceneRejected:
+                if drops is not None or attempt == int(cfg.settle.max_redraws):
+                    raise
+                continue
+            return self._render_and_label(
+                index, model, data, placements, dict(settle_s=settle_s, redraws=attempt)
+            )
+        raise AssertionError("unreachable")
+
+    def _render_and_label(self, index: int, model, data, placements, stats: dict) -> Scene:
+        cfg, p = self.cfg, self.params
+        rng = np.random.default_rng([int(cfg.seed), int(index), 1])  # post-physics noise stream
+        mujoco.mj_forward(model, data)
+        r = self.renderer
+        r.set_model(model)
+        rgb = r.rgb(data)
+        geom_map, depth = r.segment_depth(data)
+        K = p.K
+        T = camera_pose_cv(model, data)
+        n = len(placements)
+        geom_ids = [
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{body_name(k)}_geom")
+            for k in range(1, n + 1)
+        ]
+        inst_map = np.zeros(geom_map.shape, np.int32)
+        for k, g in enumerate(geom_ids, start=1):
+            inst_map[geom_map == g] = k
+        poses = data.qpos.reshape(n, 7)
+        feet = [_footprint(pl.spec, poses[k, :3], K, T, p.width, p.height) for k, pl in enumerate(placements)]
+        amodal = r.amodal_masks(data, geom_ids, feet)
+
+        instances, shapes = [], []
+        for k, pl in enumerate(placements, start=1):
+            vis = inst_map == k
+            vis_px, amo_px = int(vis.sum()), int(amodal[k - 1].sum())
+            pos, quat = poses[k - 1, :3].copy(), poses[k - 1, 3:].copy()
+            R = np.empty(9)
+            mujoco.mju_quat2Mat(R, quat)
+            R = R.reshape(3, 3)
+            covered = int((amodal[k - 1] & ~vis).sum())
+            grasps = (
+                image_grasps(pl.spec, pos, R, self.grasp_params, K, T, vis, amodal[k - 1], depth)
+                if vis_px
+                else []
+            )
+            ys, xs = np.nonzero(vis)
+            bbox = (
+                [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
+                if vis_px
+                else [0, 0, 0, 0]
+            )
+            instances.append(
+                {
+                    "group_id": k,
+                    "class": pl.spec.short,
+                    "class_id": self.catalog.index(pl.spec),
+                    "pose": {"position_m": [float(v) for v in pos], "quat_wxyz": [float(v) for v in quat]},
+                    "visible_px": vis_px,
+                    "amodal_px": amo_px,
+                    "completeness": float(vis_px / amo_px) if amo_px else 0.0,
+                    "on_top": bool(vis_px > 0 and covered <= cfg.labels.on_top_tolerance_px),
+                    "bbox_xyxy": bbox,
+                    "grasps": grasps,
+                }
+            )
+            for poly in polygons_from_mask(vis, cfg.labels.min_part_px, cfg.labels.simplify_px):
+                shapes.append(
+                    {
+                        "label": pl.spec.short,
+                        "points": poly,
+                        "group_id": k,
+                        "description": "",
+                        "shape_type": "polygon",
+                        "flags": {},
+                        "mask": None,
+                    }
+                )
+        sid = scene_id(index)
+        meta = {
+            "scene_id": sid,
+            "seed": int(cfg.seed),
+            "width": p.width,
+            "height": p.height,
+            "camera": {"K": K.tolist(), "T_world_cam": T.tolist(), "depth_unit": "mm"},
+            "tray": {"center_world": [0.0, 0.0, 0.0], "size_m": [float(v) for v in p.tray_size_m]},
+            "instances": instances,
+        }
+        depth_mm = depth_to_mm(depth, cfg.depth_noise, rng)
+        rgb_lr = degrade_lr(rgb, cfg.lowres, rng)
+        return Scene(
+            index=index,
+            scene_id=sid,
+            seed=int(cfg.seed),
+            rgb=rgb,
+            depth_mm=depth_mm,
+            rgb_lr=rgb_lr,
+            instance_map=inst_map,
+            labelme=labelme_doc(shapes, p.width, p.height, LABELME_VERSION),
+            meta=meta,
+            stats=stats,
+        )
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+_GENERATORS: dict[int, SceneGenerator] = {}
+
+
+def generate_scene(cfg: DictConfig, index: int) -> Scene:
+    """Scene ``index`` of the data set described by ``cfg`` (a cached generator per config object)."""
+    gen = _GENERATORS.get(id(cfg))
+    if gen is None or gen.cfg is not cfg:
+        gen = _GENERATORS[id(cfg)] = SceneGenerator(cfg)
+    return gen.generate(index)
+
+
+__all__ = ["Scene", "SceneGenerator", "SceneRejected", "generate_scene", "scene_id"]

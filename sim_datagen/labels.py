@@ -1,0 +1,75 @@
+"""Label and sensor-image helpers: LabelMe polygons from masks, the D435-like depth noise model, and the
+degraded low-resolution copy used to train super-resolution."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def polygons_from_mask(
+    mask: np.ndarray, min_part_px: int = 30, simplify_px: float = 1.0
+) -> list[list[list[float]]]:
+    """One polygon per visible connected part (OpenCV contours, Douglas-Peucker simplified); tiny parts skipped."""
+    m = mask.astype(np.uint8)
+    n, cc, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    polys = []
+    for i in range(1, n):
+        if stats[i, cv2.CC_STAT_AREA] < min_part_px:
+            continue
+        part = (cc == i).astype(np.uint8)
+        contours, _ = cv2.findContours(part, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        c = max(contours, key=cv2.contourArea)
+        c = cv2.approxPolyDP(c, simplify_px, True) if simplify_px > 0 else c
+        if len(c) < 3:
+            continue
+        polys.append([[float(x), float(y)] for x, y in c[:, 0, :]])
+    return polys
+
+
+def labelme_doc(shapes: list[dict], width: int, height: int, version: str) -> dict:
+    return {
+        "version": version,
+        "flags": {},
+        "shapes": shapes,
+        "imagePath": "rgb.png",
+        "imageData": None,
+        "imageHeight": int(height),
+        "imageWidth": int(width),
+    }
+
+
+def depth_to_mm(depth_m: np.ndarray, cfg, rng: np.random.Generator) -> np.ndarray:
+    """Metric depth -> uint16 millimetres, optionally with a D435-like noise model:
+    axial noise growing with z^2 (stereo disparity error), spatially correlated on a coarse grid,
+    and invalid (0) pixels at depth edges and in random small holes."""
+    z = depth_m.astype(np.float64).copy()
+    if cfg.enabled:
+        h, w = z.shape
+        sigma = cfg.sigma_m_at_1m * z**2
+        coarse = rng.normal(0.0, 1.0, (h // 8 + 1, w // 8 + 1)).astype(np.float32)
+        corr = cv2.resize(coarse, (w, h), interpolation=cv2.INTER_LINEAR)
+        fine = rng.normal(0.0, 1.0, z.shape)
+        z = z + sigma * (0.7 * corr + 0.5 * fine)
+        gy, gx = np.gradient(depth_m)
+        edges = np.hypot(gx, gy) > cfg.edge_threshold_m
+        edges = cv2.dilate(edges.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+        drop = (edges & (rng.random(z.shape) < cfg.edge_dropout)) | (rng.random(z.shape) < cfg.hole_rate)
+        z[drop] = 0.0
+    mm = np.round(z * 1000.0)
+    mm[(mm < 0) | (mm > 65535)] = 0
+    return mm.astype(np.uint16)
+
+
+def degrade_lr(rgb: np.ndarray, cfg, rng: np.random.Generator) -> np.ndarray:
+    """Blur + downscale + noise: the low-resolution copy (default 320x240) for super-resolution training."""
+    h, w = rgb.shape[:2]
+    out = rgb
+    sigma = rng.uniform(*cfg.blur_sigma)
+    if sigma > 0:
+        out = cv2.GaussianBlur(out, (0, 0), sigma)
+    out = cv2.resize(out, (int(w * cfg.scale), int(h * cfg.scale)), interpolation=cv2.INTER_AREA)
+    std = rng.uniform(*cfg.noise_std)
+    if std > 0:
+        out = np.clip(out + rng.normal(0.0, std, out.shape), 0, 255).astype(np.uint8)
+    return out

@@ -1,0 +1,139 @@
+"""The data-set job behind ``python -m sim_datagen``: validate the config, generate this shard's missing
+scenes (scene i belongs to shard ``i % num_shards``), then rewrite splits, catalog and previews.
+
+Resumable: finished ``scene_XXXXXX`` folders are skipped, stale temp folders are removed first.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from pathlib import Path
+
+from omegaconf import DictConfig
+from tqdm import tqdm
+
+from datasets.errors import ConfigError
+from sim_datagen.writer import (
+    clean_stale_temps,
+    dataset_lock,
+    finished_indices,
+    write_scene,
+    write_splits_and_catalog,
+)
+
+log = logging.getLogger("sim_datagen")
+
+
+def validate(cfg: DictConfig) -> None:
+    """Raise ConfigError (one line, naming the key) for a config that cannot work."""
+
+    def need(ok: bool, key: str, msg: str) -> None:
+        if not ok:
+            raise ConfigError(f"{key}: {msg}")
+
+    need(int(cfg.n_scenes) >= 0, "n_scenes", f"must be >= 0, got {cfg.n_scenes}")
+    need(int(cfg.num_shards) >= 1, "num_shards", f"must be >= 1, got {cfg.num_shards}")
+    need(
+        0 <= int(cfg.shard_id) < int(cfg.num_shards),
+        "shard_id",
+        f"must be in [0, num_shards={cfg.num_shards}), got {cfg.shard_id}",
+    )
+    need(int(cfg.min_drugs) >= 1, "min_drugs", f"must be >= 1, got {cfg.min_drugs}")
+    need(int(cfg.max_drugs) <= 10, "max_drugs", f"at most 10 drugs fit the tray, got {cfg.max_drugs}")
+    need(
+        int(cfg.min_drugs) <= int(cfg.max_drugs),
+        "min_drugs",
+        f"min_drugs={cfg.min_drugs} > max_drugs={cfg.max_drugs}",
+    )
+    need(
+        len(cfg.split_ratios) == 3 and min(cfg.split_ratios) >= 0 and sum(cfg.split_ratios) > 0,
+        "split_ratios",
+        f"need 3 non-negative train/val/test weights, got {list(cfg.split_ratios)}",
+    )
+    need(int(cfg.preview) >= 0, "preview", f"must be >= 0, got {cfg.preview}")
+    need(
+        float(cfg.settle.max_sim_s) > float(cfg.settle.min_sim_s),
+        "settle.max_sim_s",
+        "must exceed settle.min_sim_s",
+    )
+    need(0 < float(cfg.lowres.scale) <= 1, "lowres.scale", f"must be in (0, 1], got {cfg.lowres.scale}")
+    need(int(cfg.render.tex_px) >= 8, "render.tex_px", f"must be >= 8, got {cfg.render.tex_px}")
+    out = Path(str(cfg.out))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ConfigError(f"out: cannot create {out} ({err.strerror}); choose a writable folder") from err
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise ConfigError(f"out: {out} is not writable; choose a writable folder")
+
+
+def run(cfg: DictConfig) -> dict:
+    """Generate this shard's missing scenes of ``cfg.out``; return a summary."""
+    validate(cfg)
+    from sim_datagen.catalog import load_catalog
+    from sim_datagen.generate import SceneGenerator
+
+    root = Path(str(cfg.out))
+    catalog = load_catalog(cfg.sim.catalog)
+    shard, shards = int(cfg.shard_id), int(cfg.num_shards)
+    removed = clean_stale_temps(root, shard, shards)
+    if removed:
+        log.info("removed %d stale temp folder(s): %s", len(removed), ", ".join(removed[:5]))
+    done = finished_indices(root)
+    todo = [i for i in range(shard, int(cfg.n_scenes), shards) if i not in done]
+    log.info(
+        "shard %d/%d: %d scene(s) to generate into %s (%d already there)",
+        shard,
+        shards,
+        len(todo),
+        root,
+        len(done),
+    )
+    gen = SceneGenerator(cfg, catalog)
+    t0 = time.perf_counter()
+    n_inst = n_redraw = 0
+    try:
+        bar = tqdm(
+            todo,
+            desc=f"datagen shard {shard}",
+            position=shard,
+            unit="scene",
+            disable=not cfg.progress,
+            dynamic_ncols=True,
+        )
+        for index in bar:
+            scene = gen.generate(index)
+            write_scene(scene, root)
+            n_inst += len(scene.meta["instances"])
+            n_redraw += scene.stats.get("redraws", 0)
+    finally:
+        gen.close()
+    wall = time.perf_counter() - t0
+    with dataset_lock(root):
+        counts = write_splits_and_catalog(root, int(cfg.seed), tuple(cfg.split_ratios), catalog)
+        preview_paths = _maybe_preview(cfg, root, catalog)
+    summary = {
+        "out": str(root),
+        "shard_id": shard,
+        "generated": len(todo),
+        "wall_s": round(wall, 2),
+        "scenes_per_s": round(len(todo) / wall, 3) if wall > 0 and todo else None,
+        "mean_instances": round(n_inst / len(todo), 2) if todo else None,
+        "redraws": n_redraw,
+        "splits": counts,
+        "preview": preview_paths,
+    }
+    log.info("done: %s", summary)
+    return summary
+
+
+def _maybe_preview(cfg: DictConfig, root: Path, catalog) -> list[str]:
+    """Contact sheet + rerun recording of the first ``preview`` scenes, once they all exist."""
+    n = min(int(cfg.preview), int(cfg.n_scenes))
+    if n == 0 or not all(i in finished_indices(root) for i in range(n)):
+        return []
+    from sim_datagen.preview import write_previews
+
+    return [str(p) for p in write_previews(root, list(range(n)), catalog)]
