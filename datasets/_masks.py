@@ -40,6 +40,14 @@ def shape_area(shape_type: str, points: np.ndarray) -> float:
     raise ValueError(f"not an area shape: {shape_type!r}")
 
 
+def shape_extent(shape_type: str, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(min xy, max xy) of the region an area shape covers (a circle reaches centre +- radius)."""
+    if shape_type == "circle":
+        r = float(np.hypot(*(points[1] - points[0])))
+        return points[0] - r, points[0] + r
+    return points.min(axis=0), points.max(axis=0)
+
+
 def rasterise(shape_type: str, points: np.ndarray, height: int, width: int) -> np.ndarray:
     """(H,W) bool mask of one polygon / rectangle / circle / oriented_rectangle, as labelme draws it.
 

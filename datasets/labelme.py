@@ -44,6 +44,7 @@ from datasets._masks import (
     masks_to_boxes,
     rasterise,
     shape_area,
+    shape_extent,
 )
 from datasets.errors import ConfigError, DataError
 
@@ -159,14 +160,14 @@ def load_labelme(
             continue
         if label not in cmap:
             raise DataError(_unknown_label_message(where, label, raw["shapes"], cmap))
-        mask = _shape_mask(where, shape_type, points, shape, height, width, complain)
-        if mask is None:
-            continue
         key = (label, group_id) if group_id is not None else (label, None, i)
-        if key not in keys:
+        if key not in keys:  # numbered at first appearance, like labelme, even if this shape is skipped
             keys.append(key)
             shape_lists.append([])
         k = keys.index(key)
+        mask = _shape_mask(where, shape_type, points, shape, height, width, complain)
+        if mask is None:
+            continue
         shape_lists[k].append(i)
         ins[mask] = k + 1
 
@@ -175,7 +176,7 @@ def load_labelme(
     for k, key in enumerate(keys):
         if masks[k].any():
             keep.append(k)
-        else:
+        elif shape_lists[k]:  # (an instance whose shapes were all skipped has been reported already)
             complain(
                 f"{path}: instance (label {key[0]!r}, group_id {key[1]}) of shapes {shape_lists[k]} is entirely "
                 "covered by later shapes and was dropped; reorder or fix the shapes in labelme"
@@ -432,16 +433,20 @@ def _shape_mask(where, shape_type, points, shape, height, width, complain) -> np
     if shape_area(shape_type, points) <= 0:
         complain(f"{where}: degenerate {shape_type} of zero area, skipped; redraw it in labelme")
         return None
-    lo, hi = points.min(axis=0), points.max(axis=0)
+    mask = rasterise(shape_type, points, height, width)
+    lo, hi = shape_extent(shape_type, points)
+    if not mask.any():
+        complain(
+            f"{where}: lies entirely outside the {width}x{height} image (x {lo[0]:.1f}..{hi[0]:.1f}, "
+            f"y {lo[1]:.1f}..{hi[1]:.1f}), skipped; move it inside in labelme"
+        )
+        return None
+    # pixel centres sit on integer coordinates, so the image spans -0.5 .. size - 0.5
     if lo[0] < -0.5 or lo[1] < -0.5 or hi[0] > width - 0.5 or hi[1] > height - 0.5:
         complain(
             f"{where}: reaches outside the {width}x{height} image (x {lo[0]:.1f}..{hi[0]:.1f}, "
             f"y {lo[1]:.1f}..{hi[1]:.1f}); its mask was clipped to the image. Move its points inside in labelme"
         )
-    mask = rasterise(shape_type, points, height, width)
-    if not mask.any():
-        complain(f"{where}: lies entirely outside the image, skipped")
-        return None
     return mask
 
 

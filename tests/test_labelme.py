@@ -251,12 +251,20 @@ def test_out_of_image_polygon_is_clipped_like_labelme(tmp_path):
         sample = load_labelme(path)
     messages = [str(w.message) for w in caught]
     assert any("shape 0 (label 'Amo', polygon): reaches outside the 48x32 image" in m for m in messages)
-    assert any("shape 1 (label 'Cel', polygon): lies entirely outside the image" in m for m in messages)
+    assert any("shape 1 (label 'Cel', polygon): lies entirely outside the 48x32 image" in m for m in messages)
+    assert len(messages) == 2
     assert sample.labels == ["Amo"] and sample.masks[0].any()
     cls, ins = shapes_to_label((32, 48), LabelFile(str(path)).shapes[:1], {"Amo": 1})
     assert np.array_equal(sample.masks[0], ins == 1)
     with pytest.raises(DataError, match="reaches outside.*strict mode"):
         load_labelme(path, strict=True)
+
+
+def test_circle_reaching_outside_is_reported_though_its_points_are_inside(tmp_path):
+    path = write_case(tmp_path, [poly("Niu", [[5, 5], [15, 5]], "circle")])
+    with pytest.warns(LabelmeWarning, match=r"reaches outside the 48x32 image \(x -5.0..15.0"):
+        sample = load_labelme(path)
+    assert_equals_labelme(sample, path)
 
 
 def test_mask_shape_problems(tmp_path):
