@@ -359,7 +359,7 @@ def _read_image(path: Path, raw: dict, load_image: bool) -> tuple[np.ndarray | N
             else:  # header + EXIF only, then a checksum pass (PIL's verify) without decoding pixels
                 image = None
                 width, height = im.size
-                if image_path is not None and im.getexif().get(0x0112, 1) in (5, 6, 7, 8):
+                if image_path is not None and _rotated_by_exif(im, image_path):
                     width, height = height, width  # EXIF says rotated by 90 degrees
         if not load_image:
             with opener() as im:
@@ -376,6 +376,14 @@ def _read_image(path: Path, raw: dict, load_image: bool) -> tuple[np.ndarray | N
                 "the JSON belongs to another image or the image was resized: fix imageHeight/imageWidth or relabel"
             )
     return image, image_path, height, width
+
+
+def _rotated_by_exif(im: PIL.Image.Image, image_path: Path) -> bool:
+    """Does the file's EXIF orientation turn it by 90 degrees? (A PNG's EXIF may sit after its pixels, where
+    PIL decodes the whole image to reach it, so PNGs without an eXIf chunk are not asked.)"""
+    if im.format == "PNG" and b"eXIf" not in image_path.read_bytes():
+        return False
+    return im.getexif().get(0x0112, 1) in (5, 6, 7, 8)
 
 
 def _parse_shape(path: Path, i: int, shape) -> tuple[str, str, np.ndarray, int | None]:

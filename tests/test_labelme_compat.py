@@ -116,19 +116,18 @@ def test_old_labelme_file_with_windows_image_path_and_no_shape_type(tmp_path):
     assert sample.labels == ["Amo"] and sample.group_ids == [None] and sample.masks[0, 10, 10]
 
 
-def test_exif_rotated_photo_has_the_size_labelme_shows(tmp_path):
+@pytest.mark.parametrize("fmt", ["JPEG", "PNG"])
+def test_exif_rotated_photo_has_the_size_labelme_shows(tmp_path, fmt):
     exif = PIL.Image.Exif()
     exif[0x0112] = 6  # rotate 90 degrees clockwise to display
     buf = io.BytesIO()
-    PIL.Image.fromarray(np.zeros((20, 30, 3), np.uint8)).save(buf, format="JPEG", exif=exif.tobytes())
-    (tmp_path / "p.jpg").write_bytes(buf.getvalue())
-    path = write_labelme(tmp_path / "p.json", [], tmp_path / "p.jpg", height=30, width=20)
+    PIL.Image.fromarray(np.zeros((20, 30, 3), np.uint8)).save(buf, format=fmt, exif=exif.tobytes())
+    (tmp_path / "p.img").write_bytes(buf.getvalue())
+    path = write_labelme(tmp_path / "p.json", [], tmp_path / "p.img", height=30, width=20)
     LabelFile(str(path))  # labelme checks imageHeight/imageWidth against the oriented image
     assert load_labelme(path).image.shape == (30, 20, 3)
-    assert (load_labelme(path, load_image=False).height, load_labelme(path, load_image=False).width) == (
-        30,
-        20,
-    )
+    sample = load_labelme(path, load_image=False)
+    assert (sample.height, sample.width) == (30, 20)
 
 
 def test_class_map_from_a_hydra_config():
