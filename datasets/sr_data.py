@@ -4,7 +4,7 @@ Two sources:
 
 * ``pairs``  -- synthetic scenes ``<root>/scene_XXXXXX/{rgb_lr.png, rgb.png}`` listed by ``<root>/splits/{split}.txt``.
 * ``folder`` -- ANY folder of images (searched recursively). Each image is the HR; its LR is made once at load time
-  by the same degradation as the generator (Gaussian blur -> Gaussian noise -> downscale by k), seeded per image,
+  by the same degradation as the generator (Gaussian blur -> area downscale by k -> Gaussian noise), seeded per image,
   so validation and test pairs are reproducible. The folder is split 7:2:1 by a seeded permutation.
 
 Items are RGB float tensors in [0, 1]; the LightningModule picks the Y channel itself when it works on Y.
@@ -27,6 +27,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from datasets.errors import ConfigError, DataError
+from datasets.splits import make_splits
 
 log = logging.getLogger(__name__)
 
@@ -50,16 +51,27 @@ def load_rgb(path: Path) -> np.ndarray | None:
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
-def degrade(hr: np.ndarray, scale: int, blur_sigma: float, noise_sigma: float, seed: int) -> np.ndarray:
-    """HR uint8 (kH, kW, 3) -> LR uint8 (H, W, 3): Gaussian blur, additive Gaussian noise (in 0..255), area downscale."""
-    img = hr.astype(np.float32)
-    if blur_sigma > 0:
-        img = cv2.GaussianBlur(img, (0, 0), sigmaX=blur_sigma, sigmaY=blur_sigma, borderType=cv2.BORDER_REFLECT)
-    if noise_sigma > 0:
-        img = img + np.random.default_rng(seed).normal(0.0, noise_sigma, img.shape).astype(np.float32)
-    h, w = hr.shape[0] // scale, hr.shape[1] // scale
-    img = cv2.resize(np.clip(img, 0, 255), (w, h), interpolation=cv2.INTER_AREA)
-    return np.clip(img.round(), 0, 255).astype(np.uint8)
+def _draw(value, rng: np.random.Generator) -> float:
+    """A float, or a uniform draw from a [low, high] range."""
+    if isinstance(value, (int, float)):
+        return float(value)
+    low, high = (float(v) for v in value)
+    return float(rng.uniform(low, high))
+
+
+def degrade(hr: np.ndarray, scale: int, blur_sigma, noise_sigma, seed: int) -> np.ndarray:
+    """HR uint8 (kH, kW, 3) -> LR uint8 (H, W, 3) as the generator's ``sim_datagen.labels.degrade_lr`` does it:
+    Gaussian blur (sigma in HR pixels), area downscale by k, additive Gaussian noise (0..255 units).
+    ``blur_sigma`` / ``noise_sigma`` are floats or [low, high] ranges drawn per image."""
+    rng = np.random.default_rng(seed)
+    sigma, std = _draw(blur_sigma, rng), _draw(noise_sigma, rng)
+    img = hr
+    if sigma > 0:
+        img = cv2.GaussianBlur(img, (0, 0), sigma)
+    img = cv2.resize(img, (hr.shape[1] // scale, hr.shape[0] // scale), interpolation=cv2.INTER_AREA)
+    if std > 0:
+        img = np.clip(img + rng.normal(0.0, std, img.shape), 0, 255).astype(np.uint8)
+    return img
 
 
 def crop_to_multiple(hr: np.ndarray, scale: int) -> np.ndarray:
@@ -127,16 +139,14 @@ def list_folder_images(root: Path) -> tuple[list[Path], list[str]]:
     return images, others
 
 
-def split_folder(images: list[Path], seed: int, fractions=(0.7, 0.2, 0.1)) -> dict[str, list[Path]]:
-    """Seeded 7:2:1 split; with fewer than 3 images every split uses all of them (a smoke-test folder)."""
-    if len(images) < 3:
+def split_folder(images: list[Path], root: Path, seed: int) -> dict[str, list[Path]]:
+    """The project's seeded 7:2:1 split (``datasets.splits.make_splits``) of the image paths relative to ``root``;
+    a folder too small to give every split an image (a smoke-test folder) uses all images for every split."""
+    by_id = {str(p.relative_to(root)): p for p in images}
+    splits = make_splits(by_id, seed=seed)
+    if any(not v for v in splits.values()):
         return {"train": images, "val": images, "test": images}
-    order = np.random.default_rng(seed).permutation(len(images))
-    n_val = max(1, round(fractions[1] * len(images)))
-    n_test = max(1, round(fractions[2] * len(images)))
-    n_train = len(images) - n_val - n_test
-    idx = {"train": order[:n_train], "val": order[n_train : n_train + n_val], "test": order[n_train + n_val :]}
-    return {k: [images[i] for i in sorted(v)] for k, v in idx.items()}
+    return {k: [by_id[i] for i in v] for k, v in splits.items()}
 
 
 # --------------------------------------------------------------------------- datasets
@@ -214,8 +224,8 @@ class SRDataModule(L.LightningDataModule):
         batch_size: int = 16,
         num_workers: int = 0,
         augment: bool = True,
-        blur_sigma: float = 1.0,
-        noise_sigma: float = 2.0,
+        blur_sigma=(0.5, 1.2),
+        noise_sigma=(1.0, 4.0),
         max_val_images: int | None = None,
         seed: int = 0,
     ):
@@ -227,7 +237,8 @@ class SRDataModule(L.LightningDataModule):
         self.root, self.source, self.scale = Path(root), source, int(scale)
         self.patch_size, self.patches_per_image = int(patch_size), int(patches_per_image)
         self.batch_size, self.num_workers, self.augment = int(batch_size), int(num_workers), bool(augment)
-        self.blur_sigma, self.noise_sigma = float(blur_sigma), float(noise_sigma)
+        self.blur_sigma = float(blur_sigma) if isinstance(blur_sigma, (int, float)) else tuple(map(float, blur_sigma))
+        self.noise_sigma = float(noise_sigma) if isinstance(noise_sigma, (int, float)) else tuple(map(float, noise_sigma))
         self.max_val_images, self.seed = max_val_images, int(seed)
         self.pairs: dict[str, list] = {}
 
@@ -254,7 +265,7 @@ class SRDataModule(L.LightningDataModule):
         images, others = list_folder_images(self.root)
         report = LoadReport(split, skipped=list(others))
         pairs = []
-        for path in split_folder(images, self.seed)[split]:
+        for path in split_folder(images, self.root, self.seed)[split]:
             hr = load_rgb(path)
             if hr is None or min(hr.shape[:2]) < self.scale:
                 report.skipped.append(str(path.relative_to(self.root)))

@@ -53,6 +53,7 @@ class SuperResolver:
         else:
             y = (rgb.astype(np.float32) @ self.y_weights) / 255.0
             sr_y = self.run_network(y[None, None])[0, 0] * 255.0
-            base = cv2.resize(rgb, (w * self.scale, h * self.scale), interpolation=cv2.INTER_CUBIC).astype(np.float32)
+            # float resize: the bicubic overshoot is kept until the final clip, as in training
+            base = cv2.resize(rgb.astype(np.float32), (w * self.scale, h * self.scale), interpolation=cv2.INTER_CUBIC)
             out = base + (sr_y - base @ self.y_weights)[..., None]
         return np.clip(out + 0.5, 0, 255).astype(np.uint8)

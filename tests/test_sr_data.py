@@ -102,10 +102,20 @@ def test_folder_source_converts_gray_alpha_16bit_and_skips_non_images(tmp_path):
         dm.setup()
     message = " ".join(str(w.message) for w in rec)
     assert "notes.txt" in message and "broken.png" in message
-    loaded = [p for s in ("train", "val", "test") for p in dm.pairs[s]]
-    assert len(loaded) == 4
-    for lr, hr in loaded:
+    assert len(dm.pairs["train"]) == 4  # too few images for a 7:2:1 split: every split uses all of them
+    for lr, hr in dm.pairs["train"]:
         assert hr.shape[0] == 2 * lr.shape[0] and hr.shape[1] == 2 * lr.shape[1]
+
+
+def test_folder_split_is_seeded_7_2_1_and_disjoint(tmp_path):
+    for i in range(10):
+        _write(tmp_path / f"{i}.png", _scene_image(32, 32, i))
+    dm = SRDataModule(str(tmp_path), source="folder", patch_size=8)
+    dm.setup()
+    sizes = [len(dm.pairs[s]) for s in ("train", "val", "test")]
+    assert sizes == [7, 2, 1]
+    hrs = [hr.tobytes() for s in ("train", "val", "test") for _, hr in dm.pairs[s]]
+    assert len(set(hrs)) == 10
 
 
 def test_folder_degradation_is_reproducible_and_blurs(tmp_path):

@@ -6,5 +6,5 @@ defaults:
 
 root: ${paths.data_dir}/images
 source: folder
-blur_sigma: 1.0          # Gaussian blur sigma (HR pixels) before downscaling
-noise_sigma: 2.0         # additive Gaussian noise sigma, 0..255 units
+blur_sigma: [0.5, 1.2]   # Gaussian blur sigma (HR pixels), drawn per image; generator default
+noise_sigma: [1.0, 4.0]  # additive Gaussian noise std on the LR, 0..255 units, drawn per image

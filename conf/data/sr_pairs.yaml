@@ -8,7 +8,7 @@ patches_per_image: 16    # random patches drawn from each training image per epo
 batch_size: 16
 num_workers: 0
 augment: true            # flips + rot90 (albumentations), the same for LR and HR
-blur_sigma: 1.0          # only used by source=folder
-noise_sigma: 2.0
+blur_sigma: [0.5, 1.2]   # only used by source=folder (as conf/datagen.yaml lowres)
+noise_sigma: [1.0, 4.0]
 max_val_images: null
 seed: ${seed}
