@@ -56,7 +56,7 @@ grasps:
   stroke_m: 0.085
   jaw_size_m: 0.02
   finger_thickness_m: 0.01
-  finger_clearance_m: 0.005
+  finger_clearance_m: 0.0025
   insertion_m: 0.015
   upright_cos: 0.9
   n_along: 3

@@ -18,11 +18,15 @@ from __future__ import annotations
 
 import os
 import sys
+import warnings
 
-import hydra  # noqa: E402
-from omegaconf import DictConfig  # noqa: E402
+import hydra
+from omegaconf import DictConfig
 
-from sim_datagen import gl  # noqa: F401
+from sim_datagen import gl  # noqa: F401  (MUJOCO_GL=egl before mujoco loads)
+
+# conf/hydra/launcher/*.yaml restate the plugins' keys under the plugins' names; Hydra warns about that.
+warnings.filterwarnings("ignore", message=".*validated against ConfigStore schema.*")
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="datagen")

@@ -30,7 +30,7 @@ class GraspParams:
     stroke_m: float = 0.085
     jaw_size_m: float = 0.02  # finger pad extent perpendicular to the closing direction
     finger_thickness_m: float = 0.01  # finger extent along the closing direction
-    finger_clearance_m: float = 0.005  # gap between the open finger and the object
+    finger_clearance_m: float = 0.0025  # gap between each open finger and the object
     insertion_m: float = 0.015  # how far the finger tips go below the grasp point
     upright_cos: float = 0.9  # |axis . z| above this: an upright cylinder
     n_along: int = 3  # candidates along the object axis

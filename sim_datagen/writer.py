@@ -18,13 +18,12 @@ import socket
 from pathlib import Path
 
 import cv2
-import numpy as np
 
+from datasets.splits import make_splits, write_splits
 from sim_datagen.catalog import DrugSpec, save_catalog
 
 SCENE_RE = re.compile(r"^scene_(\d{6,})$")
 TMP_RE = re.compile(r"^\.tmp_scene_(\d{6,})_(.+)_(\d+)$")
-SPLITS = ("train", "val", "test")
 
 
 def _host() -> str:
@@ -113,36 +112,12 @@ def dataset_lock(root: str | Path):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-def split_ids(ids: list[str], seed: int, ratios=(0.7, 0.2, 0.1)) -> dict[str, list[str]]:
-    """Seeded 7:2:1 split of scene ids; depends only on the set of ids and the seed."""
-    ids = sorted(ids)
-    perm = np.random.default_rng([int(seed), 0x5EED]).permutation(len(ids))
-    total = float(sum(ratios))
-    n_train = int(round(len(ids) * ratios[0] / total))
-    n_val = int(round(len(ids) * ratios[1] / total))
-    shuffled = [ids[i] for i in perm]
-    parts = {
-        "train": shuffled[:n_train],
-        "val": shuffled[n_train : n_train + n_val],
-        "test": shuffled[n_train + n_val :],
-    }
-    return {k: sorted(v) for k, v in parts.items()}
-
-
 def write_splits_and_catalog(root: str | Path, seed: int, ratios, catalog: list[DrugSpec]) -> dict[str, int]:
-    """Rewrite splits/{train,val,test}.txt and catalog.yaml from the finished scenes (call under dataset_lock)."""
+    """Rewrite splits/{train,val,test}.txt (datasets.splits: seeded 7:2:1 of the sorted ids) and catalog.yaml from the finished scenes (call under dataset_lock)."""
     root = Path(root)
     ids = [f"scene_{i:06d}" for i in sorted(finished_indices(root))]
-    parts = split_ids(ids, seed, ratios)
-    (root / "splits").mkdir(exist_ok=True)
-    for name in SPLITS:
-        _atomic_write_text(root / "splits" / f"{name}.txt", "".join(f"{s}\n" for s in parts[name]))
+    parts = make_splits(ids, ratios, seed)
+    write_splits(root, parts)
     tmp = root / f".catalog.yaml.{os.getpid()}.tmp"
     save_catalog(catalog, tmp)
     os.replace(tmp, root / "catalog.yaml")
