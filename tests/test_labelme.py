@@ -85,8 +85,12 @@ def test_fixture_masks_equal_labelme_shapes_to_label(name):
 def test_mixed_fixture_covers_every_shape_type_and_grouping():
     types = {s["shape_type"] for s in LabelFile(str(FIXTURES / "mixed.json")).shapes}
     assert set(AREA) | {"point", "line"} <= types
-    with pytest.warns(LabelmeWarning, match=r"shape 10 \(label 'Ory', point\): skipped"):
+    with pytest.warns(LabelmeWarning) as caught:
         sample = load_labelme(FIXTURES / "mixed.json")
+    assert [str(w.message).split(": ", 1)[1] for w in caught] == [
+        "shape 10 (label 'Ory', point): skipped, a point has no area",
+        "shape 11 (label 'Ory', line): skipped, a line has no area",
+    ]
     # 12 shapes: 2 ignored, 2 merged into one 'Lia' instance, two null-group 'VE' kept apart
     assert sample.labels == ["Amo", "Yun", "Niu", "Ban", "Lia", "VE", "VE", "Cel", "Hyd"]
     assert sample.group_ids[4] == 1 and sample.group_ids[5] is None
@@ -162,6 +166,7 @@ def test_class_map_forms():
             load_labelme(FIXTURES / "embedded.json", class_map=bad)
 
 
+@pytest.mark.filterwarnings("ignore::datasets.labelme.LabelmeWarning")
 def test_without_image_the_size_is_still_checked(tmp_path):
     sample = load_labelme(FIXTURES / "mixed.json", load_image=False)
     assert sample.image is None and (sample.height, sample.width) == (64, 96)
@@ -341,7 +346,7 @@ def test_folder_loads_good_files_and_reports_all_bad_ones(tmp_path):
     assert {p.name for p, _ in report.warnings} == {"mixed.json", "degenerate.json"}
     assert _tree_digest(tmp_path) == before  # nothing lost or modified
 
-    with pytest.raises(DataError) as err:
+    with pytest.raises(DataError) as err, pytest.warns(LabelmeWarning, match="2 shapes in 1 files"):
         load_labelme_folder(tmp_path, strict=True)
     assert "4 of 6 LabelMe files could not be loaded" in str(err.value)  # degenerate.json too, under strict
     assert _tree_digest(tmp_path) == before
