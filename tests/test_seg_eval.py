@@ -109,3 +109,81 @@ def test_best_f1_confidence_picks_a_threshold_above_false_positives():
 def test_no_predictions_gives_zero_not_an_error():
     m = evaluate([image(1, [rect(0, 0, 10, 10)], [0])], NAMES)
     assert m["map50"] == 0.0 and m["precision"] == 0.0 and m["recall"] == 0.0
+
+
+def _scene_folder(root: Path, n: int = 3) -> Path:
+    """Synthetic-layout scenes: root/<id>/{rgb.png, <id>.json} (LabelMe polygons) and splits/*.txt."""
+    import json
+
+    import cv2
+
+    rng = np.random.default_rng(0)
+    ids = [f"scene_{i:06d}" for i in range(n)]
+    for sid in ids:
+        (root / sid).mkdir(parents=True)
+        img = np.full((240, 320, 3), 200, np.uint8)
+        shapes = []
+        for k in range(3):
+            x, y = int(rng.integers(10, 220)), int(rng.integers(10, 150))
+            w, h = int(rng.integers(30, 80)), int(rng.integers(30, 70))
+            cls = int(rng.integers(0, 10))
+            cv2.rectangle(
+                img, (x, y), (x + w - 1, y + h - 1), tuple(int(v) for v in rng.integers(0, 255, 3)), -1
+            )
+            pts = [[x, y], [x + w - 1, y], [x + w - 1, y + h - 1], [x, y + h - 1]]
+            name = ["Yun", "Amo", "Yin", "Lia", "Ban", "Hyd", "Niu", "Ory", "VE", "Cel"][cls]
+            shapes.append({"label": name, "points": pts, "group_id": k, "shape_type": "polygon", "flags": {}})
+        cv2.imwrite(str(root / sid / "rgb.png"), img[..., ::-1])
+        label = {"version": "6.3.1", "flags": {}, "shapes": shapes, "imagePath": "rgb.png", "imageData": None}
+        label.update(imageHeight=240, imageWidth=320)
+        (root / sid / f"{sid}.json").write_text(json.dumps(label))
+    (root / "splits").mkdir()
+    for split in ("train", "val", "test"):
+        (root / "splits" / f"{split}.txt").write_text("\n".join(ids) + "\n")
+    return root
+
+
+def test_report_runs_end_to_end_from_a_checkpoint(tmp_path):
+    """checkpoint -> ONNX at the training imgsz -> Segmenter -> COCOeval -> Markdown in the paper's layout."""
+    import json
+
+    import lightning as L
+    import torch
+    from hydra import compose, initialize_config_dir
+
+    from evaluation.reports.segmentation import run
+    from training.segmentation import SegmentationModule
+
+    torch.manual_seed(0)
+    module = SegmentationModule(net={"scale": "n", "spp": "sppf", "neck": "fpn_pan"}, imgsz=160)
+    module.on_save_checkpoint(state := {})
+    state.update(state_dict=module.state_dict(), hyper_parameters=dict(module.hparams))
+    state["pytorch-lightning_version"] = L.__version__
+    (tmp_path / "run" / "checkpoints").mkdir(parents=True)
+    ckpt = tmp_path / "run" / "checkpoints" / "best-000.ckpt"
+    torch.save(state, ckpt)
+    data = _scene_folder(tmp_path / "data")
+    conf_dir = str(Path(__file__).resolve().parents[1] / "conf")
+    with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
+        cfg = compose(
+            "eval",
+            [
+                f"checkpoint={ckpt}",
+                f"report_dir={tmp_path / 'report'}",
+                f"report.data_root={data}",
+                "report.overlays=2",
+            ],
+        )
+    md = run(cfg)
+    text = md.read_text()
+    assert (
+        "| Models | Yun | Amo | Yin | Lia | Ban | Hyd | Niu | Ory | VE | Cel | Precision/% | Recall/% |"
+        in text
+    )
+    assert "| YOLOv5 (n) |" in text and "Mask mAP50-95/% per class" in text
+    card = json.loads((tmp_path / "report" / "models" / "run_best-000.json").read_text())
+    assert card["input_size"] == [128, 160]  # rectangular letterbox of 320x240 at the training imgsz 160
+    metrics = json.loads((tmp_path / "report" / "metrics.json").read_text())["rows"][0]
+    assert metrics["n_images"] == 3 and sum(metrics["n_gt"]) == 9
+    assert 0.0 <= metrics["map50"] <= 1.0 and metrics["map"] <= metrics["map50"] + 1e-9
+    assert (tmp_path / "report" / "overlays.png").stat().st_size > 1000
