@@ -32,8 +32,11 @@ lint: $(STAMP)
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
 
+# Until the whole pick-and-place demo exists: a small synthetic set + contact sheet + rerun recording.
+DEMO_OUT ?= outputs/demo/data
 demo: $(STAMP)
-	$(BIN)/python -m inference.demo
+	$(BIN)/python -m sim_datagen out=$(DEMO_OUT) n_scenes=8 seed=0 preview=8
+	@echo "demo: contact sheet $(DEMO_OUT)/contact_sheet.png, rerun recording $(DEMO_OUT)/preview.rrd (open with: rerun $(DEMO_OUT)/preview.rrd)"
 
 bench: $(STAMP)
 	$(BIN)/python scripts/bench_datagen.py
