@@ -202,10 +202,15 @@ def load_labelme(
 
 def find_labelme_files(root: str | os.PathLike) -> list[Path]:
     """LabelMe JSONs of a folder: ``root/*.json`` (a user's flat folder) and ``root/<id>/<id>.json`` (one scene
-    per folder, the synthetic layout, whose other JSONs such as meta.json are not LabelMe). Sorted."""
+    per folder, the synthetic layout, whose other JSONs such as meta.json are not LabelMe). Sorted. Hidden
+    entries (a leading dot: temp files, macOS ``._*`` forks) are left out."""
     root = Path(root)
-    flat = [p for p in root.glob("*.json") if p.is_file()]
-    nested = [d / f"{d.name}.json" for d in root.iterdir() if d.is_dir() and (d / f"{d.name}.json").is_file()]
+    flat = [p for p in root.glob("*.json") if p.is_file() and not p.name.startswith(".")]
+    nested = [
+        d / f"{d.name}.json"
+        for d in root.iterdir()
+        if d.is_dir() and not d.name.startswith(".") and (d / f"{d.name}.json").is_file()
+    ]
     return sorted(flat + nested)
 
 
@@ -218,7 +223,8 @@ def load_labelme_folder(
     """Load every LabelMe file of a folder (see find_labelme_files). Bad files go to ``report.bad`` and never
     stop the others; shape warnings are collected in ``report.warnings`` (one summary warning is issued).
     ``strict=True`` turns shape warnings into bad files and raises one DataError listing all bad files.
-    Read-only: nothing in the folder is written or modified."""
+    Read-only: nothing in the folder is written or modified. Every sample's masks stay in memory (about 0.3 MB
+    per instance at 640x480): to stream a large data set, call load_labelme per item instead."""
     root = Path(root)
     if not root.is_dir():
         raise DataError(

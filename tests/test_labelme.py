@@ -359,6 +359,10 @@ def test_folder_with_scene_layout_skips_other_json(tmp_path):
         shutil.copy(FIXTURES / name, scene / name)
     (scene / "mixed.json").rename(scene / "scene_000001.json")
     (scene / "meta.json").write_text("{}")
+    (tmp_path / "._photo.json").write_bytes(b"\x00\x05\x16\x07")  # a macOS resource fork
+    hidden = tmp_path / ".scene_000002.tmp"  # a half-written scene folder
+    hidden.mkdir()
+    (hidden / ".scene_000002.tmp.json").write_text("{")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LabelmeWarning)
         report = load_labelme_folder(tmp_path)
