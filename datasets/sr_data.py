@@ -91,7 +91,9 @@ class LoadReport:
     def warn(self) -> None:
         parts = []
         if self.skipped:
-            shown = ", ".join(self.skipped[:5]) + (f" (+{len(self.skipped) - 5} more)" if len(self.skipped) > 5 else "")
+            shown = ", ".join(self.skipped[:5]) + (
+                f" (+{len(self.skipped) - 5} more)" if len(self.skipped) > 5 else ""
+            )
             parts.append(f"skipped {len(self.skipped)} unreadable/mismatched file(s): {shown}")
         if self.padded:
             parts.append(f"reflect-padded {self.padded} image(s) smaller than a patch")
@@ -103,7 +105,9 @@ def read_split(root: Path, split: str) -> list[Path]:
     """Scene folders listed in ``root/splits/<split>.txt`` (ids ``scene_000123``, ``000123`` or ``123``)."""
     split_file = root / "splits" / f"{split}.txt"
     if not split_file.exists():
-        raise DataError(f"{split_file} not found: the 'pairs' source needs splits/{{train,val,test}}.txt under {root}")
+        raise DataError(
+            f"{split_file} not found: the 'pairs' source needs splits/{{train,val,test}}.txt under {root}"
+        )
     scenes = []
     for line in split_file.read_text().splitlines():
         sid = line.strip()
@@ -116,7 +120,9 @@ def read_split(root: Path, split: str) -> list[Path]:
     return scenes
 
 
-def load_scene_pairs(root: Path, split: str, scale: int) -> tuple[list[tuple[np.ndarray, np.ndarray]], LoadReport]:
+def load_scene_pairs(
+    root: Path, split: str, scale: int
+) -> tuple[list[tuple[np.ndarray, np.ndarray]], LoadReport]:
     report = LoadReport(split)
     pairs = []
     for scene in read_split(root, split):
@@ -125,7 +131,9 @@ def load_scene_pairs(root: Path, split: str, scale: int) -> tuple[list[tuple[np.
             report.skipped.append(f"{scene.name} (rgb_lr.png/rgb.png missing or unreadable)")
             continue
         if hr.shape[:2] != (lr.shape[0] * scale, lr.shape[1] * scale):
-            report.skipped.append(f"{scene.name} (rgb.png {hr.shape[1]}x{hr.shape[0]} is not x{scale} of rgb_lr.png)")
+            report.skipped.append(
+                f"{scene.name} (rgb.png {hr.shape[1]}x{hr.shape[0]} is not x{scale} of rgb_lr.png)"
+            )
             continue
         pairs.append((lr, hr))
     return pairs, report
@@ -160,14 +168,18 @@ def pad_to(lr: np.ndarray, hr: np.ndarray, size: int, scale: int) -> tuple[np.nd
     if ph == 0 and pw == 0:
         return lr, hr
     lr = np.pad(lr, ((0, ph), (0, pw), (0, 0)), mode="reflect" if min(lr.shape[:2]) > 1 else "edge")
-    hr = np.pad(hr, ((0, ph * scale), (0, pw * scale), (0, 0)), mode="reflect" if min(hr.shape[:2]) > 1 else "edge")
+    hr = np.pad(
+        hr, ((0, ph * scale), (0, pw * scale), (0, 0)), mode="reflect" if min(hr.shape[:2]) > 1 else "edge"
+    )
     return lr, hr
 
 
 class SRPatchDataset(Dataset):
     """Random aligned patches: LR (3, p, p) and HR (3, kp, kp), with the same flip/rot90 applied to both."""
 
-    def __init__(self, pairs, scale: int, patch_size: int = 48, patches_per_image: int = 16, augment: bool = True):
+    def __init__(
+        self, pairs, scale: int, patch_size: int = 48, patches_per_image: int = 16, augment: bool = True
+    ):
         self.scale, self.patch, self.per_image = scale, patch_size, patches_per_image
         self.pairs = [pad_to(lr, hr, patch_size, scale) for lr, hr in pairs]
         self.augment = (
@@ -231,14 +243,20 @@ class SRDataModule(L.LightningDataModule):
     ):
         super().__init__()
         if source not in ("pairs", "folder"):
-            raise ConfigError(f"data.source={source!r}: use 'pairs' (synthetic scenes) or 'folder' (any images)")
+            raise ConfigError(
+                f"data.source={source!r}: use 'pairs' (synthetic scenes) or 'folder' (any images)"
+            )
         if int(scale) < 2:
             raise ConfigError(f"data.scale={scale}: the upscaling factor must be an integer >= 2")
         self.root, self.source, self.scale = Path(root), source, int(scale)
         self.patch_size, self.patches_per_image = int(patch_size), int(patches_per_image)
         self.batch_size, self.num_workers, self.augment = int(batch_size), int(num_workers), bool(augment)
-        self.blur_sigma = float(blur_sigma) if isinstance(blur_sigma, (int, float)) else tuple(map(float, blur_sigma))
-        self.noise_sigma = float(noise_sigma) if isinstance(noise_sigma, (int, float)) else tuple(map(float, noise_sigma))
+        self.blur_sigma = (
+            float(blur_sigma) if isinstance(blur_sigma, (int, float)) else tuple(map(float, blur_sigma))
+        )
+        self.noise_sigma = (
+            float(noise_sigma) if isinstance(noise_sigma, (int, float)) else tuple(map(float, noise_sigma))
+        )
         self.max_val_images, self.seed = max_val_images, int(seed)
         self.pairs: dict[str, list] = {}
 
@@ -250,15 +268,21 @@ class SRDataModule(L.LightningDataModule):
 
     def load_split(self, split: str) -> list[tuple[np.ndarray, np.ndarray]]:
         if not self.root.is_dir():
-            raise DataError(f"data.root={self.root} is not a folder; generate data (python -m sim_datagen) or point it at images")
+            raise DataError(
+                f"data.root={self.root} is not a folder; generate data (python -m sim_datagen) or point it at images"
+            )
         if self.source == "pairs":
             pairs, report = load_scene_pairs(self.root, split, self.scale)
         else:
             pairs, report = self._load_folder_split(split)
-        report.padded = sum(1 for lr, _ in pairs if min(lr.shape[:2]) < self.patch_size) if split == "train" else 0
+        report.padded = (
+            sum(1 for lr, _ in pairs if min(lr.shape[:2]) < self.patch_size) if split == "train" else 0
+        )
         report.warn()
         if not pairs:
-            raise DataError(f"no usable LR/HR pairs for split '{split}' under {self.root} (see the warning above)")
+            raise DataError(
+                f"no usable LR/HR pairs for split '{split}' under {self.root} (see the warning above)"
+            )
         return pairs
 
     def _load_folder_split(self, split: str):
@@ -276,7 +300,9 @@ class SRDataModule(L.LightningDataModule):
         return pairs, report
 
     def setup(self, stage: str | None = None) -> None:
-        wanted = {"fit": ("train", "val"), "validate": ("val",), "test": ("test",)}.get(stage, ("train", "val", "test"))
+        wanted = {"fit": ("train", "val"), "validate": ("val",), "test": ("test",)}.get(
+            stage, ("train", "val", "test")
+        )
         for split in wanted:
             if split not in self.pairs:
                 self.pairs[split] = self.load_split(split)
@@ -284,8 +310,12 @@ class SRDataModule(L.LightningDataModule):
             self.pairs["val"] = self.pairs["val"][: int(self.max_val_images)]
 
     def train_dataloader(self) -> DataLoader:
-        ds = SRPatchDataset(self.pairs["train"], self.scale, self.patch_size, self.patches_per_image, self.augment)
-        return DataLoader(ds, batch_size=self.batch_size, shuffle=True, num_workers=self.num_workers, drop_last=False)
+        ds = SRPatchDataset(
+            self.pairs["train"], self.scale, self.patch_size, self.patches_per_image, self.augment
+        )
+        return DataLoader(
+            ds, batch_size=self.batch_size, shuffle=True, num_workers=self.num_workers, drop_last=False
+        )
 
     def val_dataloader(self) -> DataLoader:
         return DataLoader(SRImageDataset(self.pairs["val"]), batch_size=1, num_workers=self.num_workers)

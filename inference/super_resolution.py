@@ -23,9 +23,13 @@ class SuperResolver:
         self.model_path = Path(model_path)
         card_path = Path(card_path) if card_path else self.model_path.with_suffix(".json")
         if not self.model_path.exists():
-            raise FileNotFoundError(f"{self.model_path} not found; export it with python -m training.export checkpoint=...")
+            raise FileNotFoundError(
+                f"{self.model_path} not found; export it with python -m training.export checkpoint=..."
+            )
         if not card_path.exists():
-            raise FileNotFoundError(f"model card {card_path} not found; it is written by python -m training.export")
+            raise FileNotFoundError(
+                f"model card {card_path} not found; it is written by python -m training.export"
+            )
         self.card = json.loads(card_path.read_text())
         if self.card.get("task") != "super_resolution":
             raise ValueError(f"{card_path}: task is {self.card.get('task')!r}, not 'super_resolution'")
@@ -45,7 +49,9 @@ class SuperResolver:
     def __call__(self, rgb: np.ndarray) -> np.ndarray:
         """RGB uint8 (H, W, 3) -> RGB uint8 (kH, kW, 3)."""
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
-            raise ValueError(f"SuperResolver expects an RGB uint8 image (H, W, 3), got {rgb.dtype} {rgb.shape}")
+            raise ValueError(
+                f"SuperResolver expects an RGB uint8 image (H, W, 3), got {rgb.dtype} {rgb.shape}"
+            )
         h, w = rgb.shape[:2]
         if self.channels == "rgb":
             x = np.ascontiguousarray(rgb.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
@@ -54,6 +60,8 @@ class SuperResolver:
             y = (rgb.astype(np.float32) @ self.y_weights) / 255.0
             sr_y = self.run_network(y[None, None])[0, 0] * 255.0
             # float resize: the bicubic overshoot is kept until the final clip, as in training
-            base = cv2.resize(rgb.astype(np.float32), (w * self.scale, h * self.scale), interpolation=cv2.INTER_CUBIC)
+            base = cv2.resize(
+                rgb.astype(np.float32), (w * self.scale, h * self.scale), interpolation=cv2.INTER_CUBIC
+            )
             out = base + (sr_y - base @ self.y_weights)[..., None]
         return np.clip(out + 0.5, 0, 255).astype(np.uint8)

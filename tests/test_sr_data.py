@@ -39,7 +39,9 @@ def _make_scenes(root, n=5, hw=(96, 128)):
 
 def test_scene_pairs_and_patch_shapes(tmp_path):
     _make_scenes(tmp_path)
-    dm = SRDataModule(str(tmp_path), source="pairs", scale=2, patch_size=16, patches_per_image=4, batch_size=5)
+    dm = SRDataModule(
+        str(tmp_path), source="pairs", scale=2, patch_size=16, patches_per_image=4, batch_size=5
+    )
     dm.setup("fit")
     dm.setup("test")
     assert [len(dm.pairs[s]) for s in ("train", "val", "test")] == [3, 1, 1]
@@ -91,7 +93,8 @@ def test_folder_source_converts_gray_alpha_16bit_and_skips_non_images(tmp_path):
     cv2.imwrite(str(tmp_path / "gray.png"), _scene_image(80, 100, 1)[..., 0])
     bgra = np.dstack([_scene_image(80, 100, 2), np.full((80, 100), 255, np.uint8)])
     cv2.imwrite(str(tmp_path / "alpha.png"), bgra)
-    cv2.imwrite(str(tmp_path / "deep.png"), _scene_image(81, 101, 3).astype(np.uint16) * 257)  # odd size: cropped
+    deep = _scene_image(81, 101, 3).astype(np.uint16) * 257  # 16-bit, odd size (cropped to even)
+    cv2.imwrite(str(tmp_path / "deep.png"), deep)
     (tmp_path / "notes.txt").write_text("not an image")
     (tmp_path / "broken.png").write_bytes(b"\x89PNG garbage")
     for name in ("gray.png", "alpha.png", "deep.png"):

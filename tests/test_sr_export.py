@@ -19,7 +19,8 @@ NETS = {
 def _module(name, channels):
     torch.manual_seed(0)
     module = SuperResolutionModule(OmegaConf.create(NETS[name]), scale=2, channels=channels, export_name=name)
-    for p in module.net.parameters():  # non-trivial weights so that parity is not checked on a near-zero output
+    # non-trivial weights, so that parity is not checked on a near-zero output
+    for p in module.net.parameters():
         p.data.add_(0.02 * torch.randn_like(p))
     return module.eval()
 

@@ -52,7 +52,9 @@ def _cfg(model, folder, out, extra=()):
     return cfg
 
 
-@pytest.mark.parametrize("model,extra", [("srcnn", ["model.channels=rgb", "model.loss=mse"]), ("srcnn_original", [])])
+@pytest.mark.parametrize(
+    "model,extra", [("srcnn", ["model.channels=rgb", "model.loss=mse"]), ("srcnn_original", [])]
+)
 def test_fast_dev_run(tmp_path, image_folder, model, extra):
     cfg = _cfg(model, image_folder, tmp_path / "run", extra)
     assert cfg.data.scale == cfg.model.scale == 2
@@ -62,7 +64,13 @@ def test_fast_dev_run(tmp_path, image_folder, model, extra):
 
 
 def test_short_run_writes_checkpoint_csv_and_rerun(tmp_path, image_folder):
-    extra = ["~trainer.fast_dev_run", "data.patches_per_image=2", "trainer.max_epochs=2", "test=false", "model.crop_size=32"]
+    extra = [
+        "~trainer.fast_dev_run",
+        "data.patches_per_image=2",
+        "trainer.max_epochs=2",
+        "test=false",
+        "model.crop_size=32",
+    ]
     cfg = _cfg("srcnn", image_folder, tmp_path / "run", extra)
     with pytest.warns(UserWarning):
         metrics = train(cfg)

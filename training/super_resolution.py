@@ -11,7 +11,9 @@ model selection only; the reported PSNR/SSIM come from skimage in ``evaluation/r
 
 from __future__ import annotations
 
+import math
 import os
+import time
 from pathlib import Path
 
 import hydra
@@ -57,6 +59,7 @@ class SuperResolutionModule(ExportableModule):
         lr: float = 1e-3,
         weight_decay: float = 0.0,
         lr_min_ratio: float = 0.1,
+        time_budget_min: float | None = None,
         export_name: str = "srcnn",
         monitor: str = "val/psnr",
         monitor_mode: str = "max",
@@ -98,9 +101,22 @@ class SuperResolutionModule(ExportableModule):
         return loss
 
     def configure_optimizers(self):
+        """Adam with a cosine decay to ``lr * lr_min_ratio`` over the run. With ``time_budget_min`` (a wall-clock
+        recipe) the progress is the larger of steps done / max steps and minutes elapsed / budget, so the LR has
+        decayed when the time cap stops training."""
         opt = torch.optim.Adam(self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
-        t_max = max(1, int(self.trainer.estimated_stepping_batches)) if self.trainer else 1
-        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=t_max, eta_min=self.hparams.lr * self.hparams.lr_min_ratio)
+        total = max(1, int(self.trainer.estimated_stepping_batches)) if self.trainer else 1
+        budget_s = 60.0 * self.hparams.time_budget_min if self.hparams.time_budget_min else None
+        start = time.monotonic()
+        floor = self.hparams.lr_min_ratio
+
+        def factor(step: int) -> float:
+            progress = step / total
+            if budget_s:
+                progress = max(progress, (time.monotonic() - start) / budget_s)
+            return floor + (1 - floor) * 0.5 * (1 + math.cos(math.pi * min(1.0, progress)))
+
+        sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
 
     # ------------------------------------------------------------------ validation / test
@@ -135,7 +151,9 @@ class SuperResolutionModule(ExportableModule):
     def _record_val(self, psnr: float, base: float) -> None:
         best = self.card_extras.get("val_psnr_y")
         if best is None or psnr > best:
-            self.card_extras.update(val_psnr_y=round(psnr, 3), val_psnr_y_bicubic=round(base, 3), epoch=self.current_epoch)
+            self.card_extras.update(
+                val_psnr_y=round(psnr, 3), val_psnr_y_bicubic=round(base, 3), epoch=self.current_epoch
+            )
         dm = getattr(self.trainer, "datamodule", None)
         if dm is not None and hasattr(dm, "data_version"):
             self.card_extras["data_version"] = dm.data_version
@@ -190,7 +208,10 @@ class SuperResolutionModule(ExportableModule):
                 str(tmp),
                 input_names=["lr"],
                 output_names=["sr"],
-                dynamic_axes={"lr": {0: "batch", 2: "height", 3: "width"}, "sr": {0: "batch", 2: "height_k", 3: "width_k"}},
+                dynamic_axes={
+                    "lr": {0: "batch", 2: "height", 3: "width"},
+                    "sr": {0: "batch", 2: "height_k", 3: "width_k"},
+                },
                 opset_version=17,
                 dynamo=False,
             )
@@ -204,8 +225,17 @@ class SuperResolutionModule(ExportableModule):
             else dict(self.hparams.net),
             "scale": self.scale,
             "channels": self.channels,
-            "input": {"name": "lr", "shape": ["batch", c, "height", "width"], "dtype": "float32", "range": [0, 1]},
-            "output": {"name": "sr", "shape": ["batch", c, f"{self.scale}*height", f"{self.scale}*width"], "clip": [0, 1]},
+            "input": {
+                "name": "lr",
+                "shape": ["batch", c, "height", "width"],
+                "dtype": "float32",
+                "range": [0, 1],
+            },
+            "output": {
+                "name": "sr",
+                "shape": ["batch", c, f"{self.scale}*height", f"{self.scale}*width"],
+                "clip": [0, 1],
+            },
             "normalisation": "pixel / 255, no mean/std",
             "colour": (
                 "input is the luma Y = 0.299R + 0.587G + 0.114B of the LR RGB image; chroma (CbCr) is upscaled "

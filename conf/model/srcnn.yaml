@@ -16,6 +16,7 @@ model:
   lr: 1.0e-3           # Adam
   weight_decay: 0.0
   lr_min_ratio: 0.1    # cosine decay to lr * lr_min_ratio
+  time_budget_min: null  # wall-clock recipes: the cosine also follows minutes elapsed / this budget
   export_name: srcnn
   log_crops: true      # LR | bicubic | SR | HR crops to rerun each validation epoch
   crop_size: 128

@@ -15,6 +15,7 @@ model:
   lr: 1.0e-3
   weight_decay: 0.0
   lr_min_ratio: 0.1
+  time_budget_min: null
   export_name: srcnn_original
   log_crops: true
   crop_size: 128
