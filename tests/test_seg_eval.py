@@ -187,3 +187,56 @@ def test_report_runs_end_to_end_from_a_checkpoint(tmp_path):
     assert metrics["n_images"] == 3 and sum(metrics["n_gt"]) == 9
     assert 0.0 <= metrics["map50"] <= 1.0 and metrics["map"] <= metrics["map50"] + 1e-9
     assert (tmp_path / "report" / "overlays.png").stat().st_size > 1000
+
+
+def test_ablation_variants_compose_to_the_four_architectures(tmp_path):
+    from omegaconf import OmegaConf
+
+    from evaluation.reports.seg_ablation import CONF_DIR, VARIANT_NAMES, compose_train_cfg
+
+    variants = OmegaConf.load(CONF_DIR / "report" / "seg_ablation.yaml").variants
+    assert list(variants) == ["YOLOv5", "YOLOv5+E-A-SPPFCSPC", "YOLOv5+BiFPNC", "YOLO-EASB"]
+    for name, overrides in variants.items():
+        cfg = compose_train_cfg([*overrides, "experiment=seg_cpu", "seed=1"], tmp_path)
+        assert VARIANT_NAMES[(cfg.model.net.spp, cfg.model.net.neck)] == name
+        assert cfg.seed == 1 and cfg.hydra.runtime.output_dir == str(tmp_path)
+
+
+def test_ablation_aggregates_seeds_and_reports_the_measured_order(tmp_path):
+    from omegaconf import OmegaConf
+
+    from evaluation.reports.seg_ablation import aggregate, finished_runs, ordering_note, render
+
+    def row(seed, m50):
+        return {"seed": seed, "map50": m50, "map": m50 / 2, "precision": 0.9, "recall": 0.8,
+                "per_class_map50": [m50] * 10, "class_names": ["Yun", "Amo", "Yin", "Lia", "Ban", "Hyd", "Niu", "Ory", "VE", "Cel"]}  # fmt: skip
+
+    per_run = {
+        "YOLOv5": [row(0, 0.80), row(1, 0.82)],
+        "YOLOv5+E-A-SPPFCSPC": [row(0, 0.70), row(1, 0.72)],
+        "YOLOv5+BiFPNC": [row(0, 0.81), row(1, 0.81)],
+        "YOLO-EASB": [row(0, 0.90), row(1, 0.86)],
+    }
+    agg = aggregate(per_run)
+    assert agg["YOLOv5"]["map50"]["mean"] == pytest.approx(0.81)
+    assert agg["YOLO-EASB"]["map50"]["sd"] == pytest.approx(np.std([0.90, 0.86], ddof=1))
+    note = ordering_note(agg)
+    assert "does **not** match" in note  # +E-A-SPPFCSPC is last here, unlike the paper
+    assert "YOLO-EASB > YOLOv5+BiFPNC > YOLOv5 > YOLOv5+E-A-SPPFCSPC" in note
+    rc = OmegaConf.create({"seeds": [0, 1], "eval": {"split": "test", "data_root": "d", "pr_conf": 0.25}})
+    md = render(agg, rc, ["experiment=seg_cpu"], 60)
+    assert "| YOLO-EASB | 88.0 ± 2.8 |" in md
+    # a Hydra multirun folder is read by the architecture in each run's config
+    for i, (spp, neck, seed) in enumerate(
+        [("sppf", "bifpnc", 0), ("e_a_sppfcspc", "bifpnc", 1), ("sppfcspc", "fpn_pan", 0)]
+    ):
+        (tmp_path / str(i) / ".hydra").mkdir(parents=True)
+        OmegaConf.save(
+            {"seed": seed, "model": {"net": {"spp": spp, "neck": neck}}},
+            tmp_path / str(i) / ".hydra" / "config.yaml",
+        )
+    runs = finished_runs(tmp_path)
+    assert [(n, s) for n, s, _ in runs] == [
+        ("YOLOv5+BiFPNC", 0),
+        ("YOLO-EASB", 1),
+    ]  # plain SPPFCSPC: not a row

@@ -1,0 +1,29 @@
+# python -m evaluation report=seg_ablation [report.quick=true] [report.runs_from=outputs/multirun/...]
+# The paper's Table 2: 4 variants x seeds, same budget, scored on the test split (mean ± s.d. over seeds).
+module: seg_ablation
+variants:                 # row name -> training overrides (keys of conf/model/yolo_easb.yaml)
+  YOLOv5: [model=yolov5_seg]
+  YOLOv5+E-A-SPPFCSPC: [model=yolov5_seg, model.net.spp=e_a_sppfcspc]
+  YOLOv5+BiFPNC: [model=yolov5_seg, model.net.neck=bifpnc]
+  YOLO-EASB: [model=yolo_easb]
+seeds: [0, 1]
+budget: [experiment=seg_cpu]          # shared by every run (the CPU recipe: n scale, imgsz 320, 60 epochs)
+quick: false                          # true: quick_budget instead, a CPU smoke of the whole study
+quick_budget: [experiment=seg_smoke, trainer.max_epochs=2, data.limit_scenes=16]
+runs_from: null                       # a folder of finished Hydra runs to score instead of training
+eval:                                 # how each best checkpoint is scored (as report=segmentation)
+  data_root: ${paths.data_dir}/synth/v1
+  split: test
+  val_fraction: 0.2
+  test_fraction: 0.1
+  split_seed: 0
+  limit: null
+  classes: null
+  imgsz: null                         # null: the rectangular letterbox of the run's training imgsz
+  conf: 0.001
+  iou: 0.6
+  max_det: 300
+  multi_label: false
+  pr_conf: 0.25
+  threads: 2
+  overlays: 0

@@ -1,0 +1,268 @@
+"""``python -m evaluation report=seg_ablation [report.quick=true] [report.runs_from=<multirun folder>]``
+
+The paper's ablation (Table 2): YOLOv5, +E-A-SPPFCSPC, +BiFPNC, YOLO-EASB, each trained with the same budget
+and the same seeds (``training.train.train`` on configs composed with Hydra's compose API), each best
+checkpoint exported and scored on the test split by the segmentation report's path (ONNX + pycocotools).
+Prints and writes mean ± sample standard deviation over seeds of mask mAP50, mAP50-95, P and R per variant, and
+the per-class mAP50 table in the paper's layout. Whether the paper's ordering holds is computed from the
+numbers, never assumed.
+
+Finished runs are reused: ``<report_dir>/runs/<variant>_s<seed>/eval.json`` marks a scored run (rerunning with
+the same ``report_dir`` resumes), and ``report.runs_from`` scores the runs of a Hydra multirun folder
+(``python -m training -m model=yolo_easb model.net.spp=sppf,e_a_sppfcspc model.net.neck=fpn_pan,bifpnc seed=0,1``)
+without training anything.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf, open_dict
+
+from datasets.errors import ConfigError, DataError
+from datasets.labelme import DEFAULT_CLASS_NAMES
+from evaluation.reports.segmentation import (
+    VARIANT_NAMES,
+    _pct,
+    evaluate_onnx,
+    export_checkpoint,
+    input_hw,
+    load_split,
+    paper_table,
+    write_atomic,
+)
+
+PAPER_ORDER = [
+    "YOLO-EASB",
+    "YOLOv5+E-A-SPPFCSPC",
+    "YOLOv5+BiFPNC",
+    "YOLOv5",
+]  # by the paper's mAP50 (Table 2)
+METRICS = ("map50", "map", "precision", "recall")
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+
+
+def slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_").lower()
+
+
+def best_checkpoint(run_dir: Path) -> Path:
+    ckpts = sorted((run_dir / "checkpoints").glob("best-*.ckpt"))
+    if not ckpts:
+        last = run_dir / "checkpoints" / "last.ckpt"
+        if last.exists():
+            return last
+        raise DataError(
+            f"{run_dir}: no checkpoints/best-*.ckpt or last.ckpt; the run did not finish an epoch"
+        )
+    return ckpts[-1]
+
+
+def compose_train_cfg(overrides: list[str], run_dir: Path) -> DictConfig:
+    """conf/train.yaml composed with ``overrides``, its Hydra node pointing at ``run_dir``."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    if GlobalHydra.instance().is_initialized():
+        cfg = compose("train", overrides=overrides, return_hydra_config=True)
+    else:  # called outside `python -m evaluation`
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose("train", overrides=overrides, return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.runtime.output_dir = str(run_dir)
+        cfg.hydra.job.name = "train"
+    return cfg
+
+
+def train_run(overrides: list[str], run_dir: Path) -> Path:
+    """Train one variant/seed into ``run_dir`` with training.train.train; return its best checkpoint."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from training.train import train
+
+    previous = HydraConfig.instance().cfg
+    run_dir.mkdir(parents=True, exist_ok=True)
+    cfg = compose_train_cfg(overrides, run_dir)
+    HydraConfig.instance().set_config(cfg)  # ${hydra:...} interpolations of train.yaml resolve to this run
+    try:
+        (run_dir / ".hydra").mkdir(exist_ok=True)
+        job_cfg = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
+        OmegaConf.save(job_cfg, run_dir / ".hydra" / "config.yaml", resolve=True)
+        (run_dir / ".hydra" / "overrides.yaml").write_text("\n".join(f"- {o}" for o in overrides) + "\n")
+        with open_dict(cfg):
+            del cfg["hydra"]
+        train(cfg)
+    finally:
+        if previous is not None:
+            HydraConfig.instance().set_config(previous)
+    return best_checkpoint(run_dir)
+
+
+def finished_runs(folder: Path) -> list[tuple[str, int, Path]]:
+    """(variant, seed, run dir) of every Hydra run under ``folder`` whose config names a known variant."""
+    out = []
+    for cfg_file in sorted(folder.glob("**/.hydra/config.yaml")):
+        run_cfg = OmegaConf.load(cfg_file)
+        net = OmegaConf.select(run_cfg, "model.net") or {}
+        name = VARIANT_NAMES.get((net.get("spp"), net.get("neck")))
+        if name is not None:
+            out.append((name, int(run_cfg.get("seed", 0)), cfg_file.parent.parent))
+    if not out:
+        raise DataError(
+            f"report.runs_from={folder}: no Hydra runs (.hydra/config.yaml) of the 4 ablation variants"
+        )
+    return out
+
+
+def aggregate(per_run: dict[str, list[dict]]) -> dict[str, dict]:
+    """Per variant: mean, sample s.d. (0 for one seed) and values of each metric and of per-class mAP50."""
+    out = {}
+    for name, runs in per_run.items():
+        agg = {"n": len(runs), "seeds": [r["seed"] for r in runs]}
+        for key in METRICS:
+            vals = np.array([r[key] for r in runs], float)
+            agg[key] = {"mean": float(vals.mean()), "sd": float(vals.std(ddof=1)) if len(vals) > 1 else 0.0}
+            agg[key]["values"] = vals.tolist()
+        pc = np.array([r["per_class_map50"] for r in runs], float)
+        agg["per_class_map50"] = np.nanmean(pc, 0).tolist() if len(pc) else []
+        agg["class_names"] = runs[0]["class_names"]
+        out[name] = agg
+    return out
+
+
+def ordering_note(agg: dict[str, dict]) -> str:
+    """What the measured means say about the paper's ordering, and whether gaps exceed the seed spread."""
+    names = [n for n in PAPER_ORDER if n in agg]
+    measured = sorted(names, key=lambda n: -agg[n]["map50"]["mean"])
+    same = measured == names
+    lines = [
+        f"Measured order by mean mask mAP50: {' > '.join(measured)}.",
+        f"Paper's order (Table 2): {' > '.join(names)}; "
+        + ("the measured order matches it." if same else "the measured order does **not** match it."),
+    ]
+    if "YOLOv5" in agg:
+        base = agg["YOLOv5"]["map50"]
+        for n in names:
+            if n == "YOLOv5":
+                continue
+            m = agg[n]["map50"]
+            gap, spread = m["mean"] - base["mean"], max(m["sd"], base["sd"])
+            verdict = "larger than" if abs(gap) > 2 * spread and spread > 0 else "within ~2x"
+            if spread == 0:
+                verdict = "not comparable to (one seed, no spread for)"
+            lines.append(
+                f"{n} vs YOLOv5: {100 * gap:+.1f} mAP50 points, {verdict} the seed spread (s.d. {100 * spread:.1f})."
+            )
+    return "\n".join(f"- {line}" for line in lines)
+
+
+def render(agg: dict[str, dict], rc: DictConfig, budget: list[str], n_images: int) -> str:
+    pm = lambda d: f"{_pct(d['mean'])} ± {_pct(d['sd'])}"  # noqa: E731
+    rows = [
+        {
+            "name": n,
+            "class_names": a["class_names"],
+            "per_class_map50": a["per_class_map50"],
+            "precision": a["precision"]["mean"],
+            "recall": a["recall"]["mean"],
+        }
+        for n, a in agg.items()
+    ]
+    lines = [
+        "# Segmentation ablation (paper Table 2)",
+        "",
+        f"Budget (the same for every variant): `{' '.join(budget)}`; seeds {list(rc.seeds)}. "
+        f"Scored on the {rc.eval.split} split of `{rc.eval.data_root}` ({n_images} images) through the exported ONNX "
+        f"(pycocotools COCOeval segm; P and R at confidence {rc.eval.pr_conf}, matching at mask IoU 0.5).",
+        "",
+        "**Mean ± s.d. over seeds (%)**",
+        "",
+        "| Models | mask mAP50 | mask mAP50-95 | Precision | Recall | seeds |",
+        "|---|---:|---:|---:|---:|---|",
+    ]
+    for n, a in agg.items():
+        lines.append(
+            f"| {n} | {pm(a['map50'])} | {pm(a['map'])} | {pm(a['precision'])} | {pm(a['recall'])} | {a['seeds']} |"
+        )
+    lines += [
+        "",
+        paper_table(rows, "per_class_map50", "Mask mAP50/% per class, mean over seeds (paper's layout)"),
+        "",
+    ]
+    lines += [
+        "**Ordering**",
+        "",
+        ordering_note(agg),
+        "",
+        "**Per run**",
+        "",
+        "| Models | seed | mAP50 | mAP50-95 | P | R |",
+    ]
+    lines.append("|---|---:|---:|---:|---:|---:|")
+    for n, a in agg.items():
+        for i, s in enumerate(a["seeds"]):
+            vals = " | ".join(_pct(a[k]["values"][i]) for k in METRICS)
+            lines.append(f"| {n} | {s} | {vals} |")
+    return "\n".join(lines) + "\n"
+
+
+def score_run(name: str, seed: int, ckpt: Path, samples: list, rc: DictConfig, cache: Path) -> dict:
+    if cache.exists():
+        return json.loads(cache.read_text())
+    orig_hw = (samples[0].height, samples[0].width)
+    onnx_path = export_checkpoint(ckpt, cache.parent / "onnx", input_hw(rc.eval.imgsz), orig_hw)
+    metrics, _ = evaluate_onnx(onnx_path, samples, rc.eval)
+    row = {k: metrics[k] for k in (*METRICS, "per_class_map50", "per_class_map", "class_names", "conf")}
+    row.update(variant=name, seed=seed, checkpoint=str(ckpt))
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(cache, json.dumps(row, indent=2))
+    print(
+        f"{name} seed {seed}: mAP50 {row['map50']:.4f} mAP50-95 {row['map']:.4f} P {row['precision']:.4f} R {row['recall']:.4f}"
+    )
+    return row
+
+
+def run(cfg: DictConfig) -> Path:
+    rc = cfg.report
+    report_dir = Path(str(cfg.report_dir))
+    report_dir.mkdir(parents=True, exist_ok=True)
+    budget = [str(b) for b in (rc.quick_budget if rc.quick else rc.budget)]
+    if len(rc.seeds) < 1 or not rc.variants:
+        raise ConfigError(
+            "report.seeds and report.variants must be non-empty (the paper's 4 variants, >= 2 seeds)"
+        )
+    class_names = [str(c) for c in rc.eval.get("classes") or DEFAULT_CLASS_NAMES]
+    samples, bad = load_split(rc.eval, class_names)
+    if not samples:
+        raise DataError(f"none of the {len(bad)} {rc.eval.split} files of {rc.eval.data_root} loaded")
+    per_run: dict[str, list[dict]] = {}
+    if rc.runs_from:
+        for name, seed, run_dir in finished_runs(Path(str(rc.runs_from))):
+            cache = report_dir / "runs" / f"{slug(name)}_s{seed}" / "eval.json"
+            per_run.setdefault(name, []).append(
+                score_run(name, seed, best_checkpoint(run_dir), samples, rc, cache)
+            )
+    else:
+        for name, overrides in rc.variants.items():
+            for seed in rc.seeds:
+                run_dir = report_dir / "runs" / f"{slug(name)}_s{seed}"
+                cache = run_dir / "eval.json"
+                if not cache.exists():
+                    print(f"== training {name} seed {seed} -> {run_dir}")
+                    same_data = [f"data.root={rc.eval.data_root}"]  # train on the data set that is scored
+                    ckpt = train_run(
+                        [*map(str, overrides), *budget, *same_data, f"seed={seed}", "test=false"], run_dir
+                    )
+                else:
+                    ckpt = Path(json.loads(cache.read_text())["checkpoint"])
+                per_run.setdefault(name, []).append(score_run(name, int(seed), ckpt, samples, rc, cache))
+    order = [n for n in rc.variants if n in per_run] + [n for n in per_run if n not in rc.variants]
+    agg = aggregate({n: per_run[n] for n in order})
+    md = render(agg, rc, budget, len(samples))
+    write_atomic(report_dir / "seg_ablation.json", json.dumps({"aggregate": agg, "runs": per_run}, indent=2))
+    write_atomic(report_dir / "seg_ablation.md", md)
+    print(md)
+    return report_dir / "seg_ablation.md"
