@@ -1,0 +1,133 @@
+"""Vectorised real roots of low-degree polynomials and the exact extrema of a polynomial on [0, 1].
+
+The 3-5-3 feasibility check needs, for thousands of segments at once, the largest |p'(s)| and
+|p''(s)| on s ∈ [0, 1]: the extrema lie at the interval ends or at real roots of the next
+derivative (a cubic at most), so closed-form roots (Cardano / trigonometric, with a Newton polish)
+give them exactly. Coefficients are in ascending order along the last axis: c[..., k] · s**k.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_EPS = 1e-12
+
+
+def horner(coeffs: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Evaluate sum_k coeffs[..., k] s**k; ``s`` is (..., m) (m points per polynomial) -> (..., m)."""
+    out = np.zeros(np.broadcast_shapes(coeffs.shape[:-1] + (1,), s.shape))
+    for k in range(coeffs.shape[-1] - 1, -1, -1):
+        out = out * s + coeffs[..., k : k + 1]
+    return out
+
+
+def derivative(coeffs: np.ndarray) -> np.ndarray:
+    """Coefficients of d/ds, one degree less."""
+    k = np.arange(1, coeffs.shape[-1])
+    return coeffs[..., 1:] * k
+
+
+def quadratic_roots(c2, c1, c0) -> np.ndarray:
+    """Real roots of c2 s² + c1 s + c0 -> (..., 2), NaN where absent.
+
+    The cancellation-free form r1 = q / c2, r2 = c0 / q with q = -(c1 + sign(c1) sqrt(disc)) / 2 also
+    covers c2 -> 0: r1 runs off to infinity and r2 tends to the linear root -c0 / c1.
+    """
+    disc = c1 * c1 - 4.0 * c2 * c0
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    q = -0.5 * (c1 + np.copysign(sq, c1))
+    real = disc >= 0
+    roots = np.empty(np.shape(c0) + (2,))
+    roots[..., 0] = np.where(real & (c2 != 0), q / np.where(c2 == 0, 1.0, c2), np.nan)
+    roots[..., 1] = np.where(real & (q != 0), c0 / np.where(q == 0, 1.0, q), np.nan)
+    return roots
+
+
+def _newton(coeffs4: tuple, roots: np.ndarray, steps: int) -> np.ndarray:
+    a, b, c, d = (x[..., None] for x in coeffs4)
+    for _ in range(steps):
+        f = ((a * roots + b) * roots + c) * roots + d
+        df = (3.0 * a * roots + 2.0 * b) * roots + c
+        step = f / np.where(df == 0, np.inf, df)
+        roots = roots - np.where(np.isfinite(step), step, 0.0)
+    return roots
+
+
+def cubic_roots(c3, c2, c1, c0, near_quadratic: float = 1e-3) -> np.ndarray:
+    """Real roots of c3 s³ + c2 s² + c1 s + c0 -> (..., 3), NaN where absent.
+
+    Cardano (cancellation-free form) for one real root, the trigonometric form for three. Where |c3| < near_quadratic · sum|c| the closed form
+    loses the finite roots to cancellation, so the quadratic's roots seed three Newton steps instead
+    and the third entry holds the quadratic's vertex: two nearby cubic roots born from a near-double
+    quadratic root lie next to it. (So the third entry is then a critical-point candidate, which is
+    all the extremum search needs.) Plain ufuncs only: it runs on every PSO iteration.
+    """
+    scale = np.abs(c3) + np.abs(c2) + np.abs(c1) + np.abs(c0) + 1e-300
+    is_cubic = np.abs(c3) >= near_quadratic * scale
+    a = np.where(is_cubic, c3, 1.0)
+    inv = 1.0 / a
+    A, B, C = c2 * inv, c1 * inv, c0 * inv
+    A3 = A * (1.0 / 3.0)
+    p3 = (B - A * A3) * (1.0 / 3.0)  # p / 3 of the depressed cubic y³ + p y + q
+    hq = 0.5 * ((2.0 / 27.0) * A * A * A - A3 * B + C)  # q / 2
+    disc = hq * hq + p3 * p3 * p3
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    u = -np.copysign(np.cbrt(np.abs(hq) + sq), hq)
+    one = np.where(u == 0, 0.0, u - p3 / np.where(u == 0, 1.0, u))
+    P3 = np.maximum(-p3, 1e-100)
+    m = 2.0 * np.sqrt(P3)
+    theta = np.arccos(np.minimum(np.maximum(-hq / (P3 * np.sqrt(P3)), -1.0), 1.0)) * (1.0 / 3.0)
+    three = disc <= 0
+    roots = np.empty(c0.shape + (3,))
+    roots[..., 0] = np.where(three, m * np.cos(theta), one) - A3
+    roots[..., 1] = np.where(three, m * np.cos(theta - 2.0 * np.pi / 3.0), np.nan) - A3
+    roots[..., 2] = np.where(three, m * np.cos(theta + 2.0 * np.pi / 3.0), np.nan) - A3
+    if not np.all(is_cubic):
+        seed = np.empty_like(roots)
+        seed[..., :2] = _newton((c3, c2, c1, c0), quadratic_roots(c2, c1, c0), 3)
+        c2_safe = np.where(c2 == 0, np.inf, c2)
+        seed[..., 2] = -c1 / (2.0 * c2_safe)
+        roots = np.where(is_cubic[..., None], roots, seed)
+    return roots
+
+
+def _candidates(roots: np.ndarray) -> np.ndarray:
+    """Interval ends plus the roots inside [0, 1] (others moved to s = 0, which is a candidate anyway)."""
+    inside = np.where((roots >= 0) & (roots <= 1), roots, 0.0)
+    ends = np.broadcast_to(np.array([0.0, 1.0]), roots.shape[:-1] + (2,))
+    return np.concatenate([ends, inside], axis=-1)
+
+
+def max_abs_on_unit(coeffs: np.ndarray) -> np.ndarray:
+    """Exact max_{s in [0,1]} |p(s)| for p of degree <= 4 (coeffs (..., <=5)) -> (...)."""
+    c = np.zeros(coeffs.shape[:-1] + (5,))
+    c[..., : coeffs.shape[-1]] = coeffs
+    d = derivative(c)  # (..., 4): cubic
+    s = _candidates(cubic_roots(d[..., 3], d[..., 2], d[..., 1], d[..., 0]))
+    return np.abs(horner(c, s)).max(axis=-1)
+
+
+def range_on_unit(coeffs: np.ndarray, bisection_steps: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    """Exact (min, max) of p(s) on [0, 1] for p of degree <= 5 (coeffs (..., <=6)).
+
+    The extrema are at the ends or at roots of p' (a quartic). p' is monotonic between consecutive
+    roots of p'' (a cubic), so each such bracket holds at most one root, found by bisection.
+    """
+    c = np.zeros(coeffs.shape[:-1] + (6,))
+    c[..., : coeffs.shape[-1]] = coeffs
+    d = derivative(c)  # (..., 5)
+    e = derivative(d)  # (..., 4)
+    knots = np.sort(_candidates(cubic_roots(e[..., 3], e[..., 2], e[..., 1], e[..., 0])), axis=-1)  # (..., 5)
+    lo, hi = knots[..., :-1], knots[..., 1:]  # (..., 4) brackets
+    f_lo, f_hi = horner(d, lo), horner(d, hi)
+    has_root = (f_lo * f_hi) <= 0
+    for _ in range(bisection_steps):
+        mid = 0.5 * (lo + hi)
+        f_mid = horner(d, mid)
+        left = (f_lo * f_mid) <= 0
+        hi = np.where(left, mid, hi)
+        lo = np.where(left, lo, mid)
+        f_lo = np.where(left, f_lo, f_mid)
+    roots = np.where(has_root, 0.5 * (lo + hi), 0.0)
+    values = horner(c, np.concatenate([knots[..., [0, -1]], roots], axis=-1))
+    return values.min(axis=-1), values.max(axis=-1)
