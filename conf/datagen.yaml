@@ -31,13 +31,19 @@ settle:
   lin_tol_mps: 0.01
   ang_tol_radps: 0.1
   max_redraws: 20
+  tray_tolerance_m: 0.004      # a drug may stick out of the inner tray by this much (leaning on a wall)
 
 randomize:
   tray_brightness: [0.65, 0.95]   # light tray (keeps the near-white Yun hard case)
   tray_tint: 0.03
-  n_lights: [1, 2]
-  light_diffuse: [0.45, 0.8]
-  ambient: [0.2, 0.4]
+  n_lights: [1, 2]            # a key light (casts shadows) and maybe a fill light
+  key_diffuse: [0.3, 0.55]
+  fill_diffuse: [0.1, 0.25]
+  ambient: [0.25, 0.4]
+  exposure: [0.75, 1.0]       # all light intensities are scaled so they sum to this (no blown-out tray)
+  light_xy_m: 0.6             # lights anywhere over +-this, at light_z_m height
+  light_z_m: [0.9, 1.5]
+  light_cutoff_deg: 35.0      # spot cone (aimed at the tray centre); narrow = sharper shadow map
   camera_pos_jitter_m: 0.01
   camera_rot_jitter_deg: 1.5
   hue_jitter_deg: 8.0
@@ -45,6 +51,7 @@ randomize:
 render:
   tex_px: 96                  # cube-texture face size per drug
   shadows: true
+  offsamples: 4               # MSAA samples of the RGB render (segmentation/depth always render single-sample)
   print_noise: 4.0
 
 labels:

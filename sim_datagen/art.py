@@ -83,7 +83,7 @@ def package_texture(
     """Six cube-texture faces (6*tex_px, tex_px, 3) uint8 RGB for one instance of ``spec``."""
     look = _class_look(spec, rng)
     hx, hy, hz = spec.half_extents_m
-    base = 4 * tex_px  # draw at higher resolution, then squeeze to the square face
+    base = 2 * tex_px  # draw at higher resolution, then squeeze to the square face
 
     def sized(a: float, b: float) -> tuple[int, int]:
         return (base, max(8, int(base * b / a))) if a >= b else (max(8, int(base * a / b)), base)

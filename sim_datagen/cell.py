@@ -70,6 +70,7 @@ class Light:
     dir: tuple[float, float, float] = (0.0, 0.0, -1.0)
     diffuse: float = 0.6
     castshadow: bool = True
+    cutoff_deg: float = 35.0
 
 
 @dataclass
@@ -91,9 +92,17 @@ def body_name(group_id: int) -> str:
 
 
 def build_cell_spec(
-    placements: list[Placement], params: CellParams | None = None, look: Look | None = None
+    placements: list[Placement],
+    params: CellParams | None = None,
+    look: Look | None = None,
+    texture_slots_px: int | None = None,
 ) -> mujoco.MjSpec:
-    """The cell with ``placements`` as free bodies named ``drug_<k>`` (k = 1..n, the instance/group id)."""
+    """The cell with ``placements`` as free bodies named ``drug_<k>`` (k = 1..n, the instance/group id).
+
+    A placement's ``texture`` becomes cube texture ``tex_<k>``. With ``texture_slots_px``, drugs without one
+    get a flat placeholder cube texture of that size, to be filled later in ``model.tex_data`` (see
+    ``write_texture``), so physics can run before the package art is drawn.
+    """
     p = params or CellParams()
     look = look or Look()
     spec = mujoco.MjSpec()
@@ -114,13 +123,17 @@ def build_cell_spec(
     spec.stat.center = [0.0, 0.0, 0.1]
 
     world = spec.worldbody
+    # matte surfaces: MuJoCo's default specular 0.5 washes a light floor out under top lighting
+    spec.add_material(name="tray_mat", rgba=[*look.tray_rgb, 1.0], specular=0.05, shininess=0.1)
+    spec.add_material(name="tray_wall_mat", rgba=[*(np.asarray(look.tray_rgb) * 0.9), 1.0], specular=0.05)
+    spec.add_material(name="table_mat", rgba=[*look.table_rgb, 1.0], specular=0.05, shininess=0.1)
     table_z = -p.tray_floor_thickness_m
     world.add_geom(
         name="table",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         size=[1.5, 1.5, 0.05],
         pos=[0, 0, table_z],
-        rgba=[*look.table_rgb, 1.0],
+        material="table_mat",
     )
     sx, sy = p.tray_size_m
     t, wh, ft = p.tray_wall_thickness_m, p.tray_wall_height_m, p.tray_floor_thickness_m
@@ -133,13 +146,12 @@ def build_cell_spec(
         ("tray_wall_yn", [sx / 2, t / 2, wh / 2], [0, -sy / 2 - t / 2, wh / 2]),
     ]
     for name, size, pos in tray_geoms:
-        shade = 1.0 if name == "tray_floor" else 0.9
         tray.add_geom(
             name=name,
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=size,
             pos=pos,
-            rgba=[*(np.asarray(look.tray_rgb) * shade), 1.0],
+            material="tray_mat" if name == "tray_floor" else "tray_wall_mat",
             friction=[0.5, 0.005, 0.001],
         )
 
@@ -151,7 +163,7 @@ def build_cell_spec(
             diffuse=[light.diffuse] * 3,
             specular=[0.1] * 3,
             castshadow=light.castshadow,
-            cutoff=70.0,
+            cutoff=light.cutoff_deg,
             exponent=1.0,
         )
     cam_pos = look.cam_pos if look.cam_pos is not None else (0.0, 0.0, p.camera_height_m)
@@ -166,16 +178,25 @@ def build_cell_spec(
         else:
             gtype, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [hx, hz, 0.0]
         material = ""
-        if pl.texture is not None:
-            tex_px = pl.texture.shape[1]
-            tex = spec.add_texture(
-                name=f"tex_{k}",
-                type=mujoco.mjtTexture.mjTEXTURE_CUBE,
-                width=tex_px,
-                height=6 * tex_px,
-                nchannel=3,
-            )
-            tex.data = pl.texture.tobytes()
+        if pl.texture is not None or texture_slots_px:
+            if pl.texture is not None:
+                tex = spec.add_texture(
+                    name=f"tex_{k}",
+                    type=mujoco.mjtTexture.mjTEXTURE_CUBE,
+                    width=pl.texture.shape[1],
+                    height=6 * pl.texture.shape[1],
+                    nchannel=3,
+                )
+                tex.data = pl.texture.tobytes()
+            else:
+                spec.add_texture(
+                    name=f"tex_{k}",
+                    type=mujoco.mjtTexture.mjTEXTURE_CUBE,
+                    builtin=mujoco.mjtBuiltin.mjBUILTIN_FLAT,
+                    width=texture_slots_px,
+                    height=texture_slots_px,
+                    rgb1=list(np.asarray(pl.spec.body) / 255.0),
+                )
             mat = spec.add_material(name=f"mat_{k}", specular=0.2, shininess=0.3)
             mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = f"tex_{k}"
             material = f"mat_{k}"
@@ -196,6 +217,16 @@ def cell_mjcf(placements: list[Placement], params: CellParams | None = None, loo
     """MJCF text of the cell (untextured: in-memory textures are dropped, packages keep their body colour)."""
     plain = [Placement(pl.spec, pl.pos, pl.quat, None) for pl in placements]
     return build_cell_spec(plain, params, look).to_xml()
+
+
+def write_texture(model: mujoco.MjModel, group_id: int, texture: np.ndarray) -> None:
+    """Fill drug ``group_id``'s cube texture in a compiled model (renderers must upload it again)."""
+    tex_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, f"tex_{group_id}")
+    size = model.tex_width[tex_id] * model.tex_height[tex_id] * model.tex_nchannel[tex_id]
+    if texture.size != size:
+        raise ValueError(f"texture of drug {group_id}: {texture.shape} does not fit the model's slot")
+    adr = model.tex_adr[tex_id]
+    model.tex_data[adr : adr + size] = texture.reshape(-1)
 
 
 def camera_pose_cv(model: mujoco.MjModel, data: mujoco.MjData, name: str = "top") -> np.ndarray:

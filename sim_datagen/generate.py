@@ -16,8 +16,17 @@ from omegaconf import DictConfig, OmegaConf
 from sim_datagen import gl  # noqa: F401
 from sim_datagen.art import package_texture
 from sim_datagen.catalog import DrugSpec, load_catalog
-from sim_datagen.cell import CellParams, Light, Look, Placement, body_name, build_cell_spec, camera_pose_cv
-from sim_datagen.grasps import GraspParams, image_grasps
+from sim_datagen.cell import (
+    CellParams,
+    Light,
+    Look,
+    Placement,
+    body_name,
+    build_cell_spec,
+    camera_pose_cv,
+    write_texture,
+)
+from sim_datagen.grasps import GraspParams, image_grasps, support_width
 from sim_datagen.labels import degrade_lr, depth_to_mm, labelme_doc, polygons_from_mask
 from sim_datagen.render import SceneRenderer, project
 
@@ -81,15 +90,21 @@ def draw_look(cfg: DictConfig, rng: np.random.Generator, p: CellParams) -> Look:
     table = np.clip(rng.uniform(0.15, 0.5) + rng.normal(0, 0.05, 3), 0, 1)
     lights = []
     for i in range(int(rng.integers(dr.n_lights[0], dr.n_lights[1] + 1))):
-        pos = (rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(0.8, 1.5))
+        pos = (*rng.uniform(-dr.light_xy_m, dr.light_xy_m, 2), rng.uniform(*dr.light_z_m))
         lights.append(
             Light(
                 pos=pos,
                 dir=tuple(-np.asarray(pos) / np.linalg.norm(pos)),
-                diffuse=float(rng.uniform(*dr.light_diffuse)),
+                diffuse=float(rng.uniform(*(dr.key_diffuse if i == 0 else dr.fill_diffuse))),
                 castshadow=bool(cfg.render.shadows and i == 0),
+                cutoff_deg=float(dr.light_cutoff_deg),
             )
         )
+    ambient = float(rng.uniform(*dr.ambient))
+    # auto-exposure: scale all lights so their sum (with the 0.1 headlight) is the drawn exposure
+    gain = rng.uniform(*dr.exposure) / (ambient + 0.1 + sum(light.diffuse for light in lights))
+    for light in lights:
+        light.diffuse *= gain
     jitter = np.asarray(rng.uniform(-1, 1, 3)) * dr.camera_pos_jitter_m
     cam_pos = (float(jitter[0]), float(jitter[1]), p.camera_height_m + float(jitter[2]))
     cam_quat = _small_rotation_quat(rng, dr.camera_rot_jitter_deg)
@@ -97,7 +112,7 @@ def draw_look(cfg: DictConfig, rng: np.random.Generator, p: CellParams) -> Look:
         tray_rgb=tuple(tray),
         table_rgb=tuple(table),
         lights=lights,
-        ambient=float(rng.uniform(*dr.ambient)),
+        ambient=ambient * gain,
         cam_pos=cam_pos,
         cam_quat=tuple(cam_quat),
     )
@@ -162,12 +177,23 @@ def _simulate(
     raise SceneRejected(f"not settled within {st.max_sim_s} s")
 
 
-def _check_in_tray(data: mujoco.MjData, n: int, p: CellParams) -> None:
+def _check_in_tray(data: mujoco.MjData, placements: list[Placement], p: CellParams, tol_m: float) -> None:
+    """Every drug's horizontal extent must lie within the tray walls (nothing resting on or over the rim)."""
     sx, sy = p.tray_size_m
-    pos = data.qpos.reshape(n, 7)[:, :3]
-    inside = (np.abs(pos[:, 0]) < sx / 2) & (np.abs(pos[:, 1]) < sy / 2) & (pos[:, 2] > 0) & (pos[:, 2] < 0.3)
-    if not inside.all():
-        raise SceneRejected(f"{int((~inside).sum())} object(s) left the tray")
+    n = len(placements)
+    qpos = data.qpos.reshape(n, 7)
+    out = 0
+    for k, pl in enumerate(placements):
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, qpos[k, 3:])
+        R = R.reshape(3, 3)
+        hx = support_width(pl.spec, R, np.array([1.0, 0.0, 0.0])) / 2
+        hy = support_width(pl.spec, R, np.array([0.0, 1.0, 0.0])) / 2
+        x, y, z = qpos[k, :3]
+        inside = abs(x) + hx <= sx / 2 + tol_m and abs(y) + hy <= sy / 2 + tol_m and 0 < z < 0.3
+        out += not inside
+    if out:
+        raise SceneRejected(f"{out} object(s) left the tray")
 
 
 def _footprint(spec: DrugSpec, pos: np.ndarray, K: np.ndarray, T: np.ndarray, w: int, h: int, pad: int = 4):
@@ -185,7 +211,11 @@ class SceneGenerator:
         self.catalog = catalog if catalog is not None else load_catalog(cfg.sim.catalog)
         self.params = _cell_params(cfg)
         self.grasp_params = _grasp_params(cfg)
-        self.renderer = SceneRenderer(self.params.width, self.params.height)
+        template = [Placement(self.catalog[0], (0.0, 0.0, 0.1 * i)) for i in range(int(cfg.max_drugs))]
+        template_model = build_cell_spec(template, self.params, Look(), int(cfg.render.tex_px)).compile()
+        self.renderer = SceneRenderer(
+            template_model, self.params.width, self.params.height, offsamples=int(cfg.render.offsamples)
+        )
 
     def generate(self, index: int, drops=None, look: Look | None = None) -> Scene:
         """Scene ``index``. ``drops`` [(class_id, pos, quat), ...] and ``look`` override the random draw
@@ -196,18 +226,14 @@ class SceneGenerator:
         for attempt in range(int(cfg.settle.max_redraws) + 1):
             scene_look = look if look is not None else draw_look(cfg, rng, p)
             scene_drops = drops if drops is not None else draw_drops(cfg, rng, self.catalog, p)
-            placements = []
-            for c, pos, quat in scene_drops:
-                spec = self.catalog[c]
-                tex = package_texture(
-                    spec, rng, cfg.render.tex_px, cfg.randomize.hue_jitter_deg, cfg.render.print_noise
-                )
-                placements.append(Placement(spec, tuple(pos), tuple(quat), tex))
-            model = build_cell_spec(placements, p, scene_look).compile()
+            placements = [Placement(self.catalog[c], tuple(pos), tuple(quat)) for c, pos, quat in scene_drops]
+            model = build_cell_spec(
+                placements, p, scene_look, texture_slots_px=int(cfg.render.tex_px)
+            ).compile()
             data = mujoco.MjData(model)
             try:
                 settle_s = _simulate(model, data, cfg, rng, len(placements))
-                _check_in_tray(data, len(placements), p)
+                _check_in_tray(data, placements, p, float(cfg.settle.tray_tolerance_m))
             except SceneRejected:
                 if drops is not None or attempt == int(cfg.settle.max_redraws):
                     raise
@@ -219,7 +245,12 @@ class SceneGenerator:
 
     def _render_and_label(self, index: int, model, data, placements, stats: dict) -> Scene:
         cfg, p = self.cfg, self.params
-        rng = np.random.default_rng([int(cfg.seed), int(index), 1])  # post-physics noise stream
+        rng = np.random.default_rng([int(cfg.seed), int(index), 1])  # post-physics stream: art and noise
+        for k, pl in enumerate(placements, start=1):
+            art = package_texture(
+                pl.spec, rng, cfg.render.tex_px, cfg.randomize.hue_jitter_deg, cfg.render.print_noise
+            )
+            write_texture(model, k, art)
         mujoco.mj_forward(model, data)
         r = self.renderer
         r.set_model(model)

@@ -38,7 +38,7 @@ class GraspParams:
     depth_tolerance_m: float = 0.003
 
 
-def _support_width(spec: DrugSpec, R: np.ndarray, d: np.ndarray) -> float:
+def support_width(spec: DrugSpec, R: np.ndarray, d: np.ndarray) -> float:
     """Extent of the object along the unit direction d (world)."""
     hx, hy, hz = spec.half_extents_m
     local = R.T @ d
@@ -56,7 +56,7 @@ def _horizontal(v: np.ndarray) -> np.ndarray | None:
 
 def _top_height(spec: DrugSpec, R: np.ndarray) -> float:
     """Height of the object's highest point above its centre."""
-    return _support_width(spec, R, Z) / 2
+    return support_width(spec, R, Z) / 2
 
 
 def analytic_grasps(spec: DrugSpec, pos: np.ndarray, R: np.ndarray, gp: GraspParams):
@@ -84,10 +84,10 @@ def analytic_grasps(spec: DrugSpec, pos: np.ndarray, R: np.ndarray, gp: GraspPar
     if axis is None:
         return out
     close = np.cross(Z, axis)
-    width = _support_width(spec, R, close)
+    width = support_width(spec, R, close)
     if width + 2 * gp.finger_clearance_m > gp.stroke_m:
         return out
-    along_len = _support_width(spec, R, axis) / 2
+    along_len = support_width(spec, R, axis) / 2
     reach = max(0.0, min(half_len, along_len) - gp.jaw_size_m / 2) * 0.6
     offsets = np.linspace(-reach, reach, gp.n_along) if gp.n_along > 1 else [0.0]
     for t in offsets:

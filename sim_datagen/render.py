@@ -20,14 +20,25 @@ HIDDEN_GROUP = 5
 
 
 class SceneRenderer:
-    def __init__(self, width: int = 640, height: int = 480, max_geom: int = 500):
+    """Offscreen renderer for a sequence of cell models of the same shape (one camera, cube textures).
+
+    Two MuJoCo render contexts share one GL context: a multisampled one for RGB and a single-sample one
+    for segmentation/depth (3x cheaper on a CPU rasteriser; ids need no anti-aliasing). The contexts are
+    built once from ``template`` (a cell with the most drugs, so the most textures, and the same visual
+    settings: render contexts keep the model's shadow/fog/clip settings); for a new model only its
+    textures are uploaded.
+    """
+
+    def __init__(self, template: mujoco.MjModel, width: int = 640, height: int = 480, offsamples: int = 4):
         self.width, self.height = width, height
+        self.offsamples = offsamples
         self._gl = gl_context.GLContext(width, height)
         self._gl.make_current()
         self._rect = mujoco.MjrRect(0, 0, width, height)
-        self._max_geom = max_geom
         self.model: mujoco.MjModel | None = None
-        self._ctx = None
+        self._ctx_rgb = self._ctx_seg = None
+        self._capacity = 0
+        self._make_contexts(template)
         self._scene = None
         self._cam = mujoco.MjvCamera()
         self._opt = mujoco.MjvOption()
@@ -35,17 +46,39 @@ class SceneRenderer:
         self._rgb = np.empty((height, width, 3), np.uint8)
         self._depth = np.empty((height, width), np.float32)
 
+    def _make_contexts(self, model: mujoco.MjModel) -> None:
+        self._free_contexts()
+        saved = model.vis.quality.offsamples
+        try:
+            model.vis.quality.offsamples = self.offsamples
+            self._ctx_rgb = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+            model.vis.quality.offsamples = 0
+            self._ctx_seg = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        finally:
+            model.vis.quality.offsamples = saved
+        for ctx in (self._ctx_rgb, self._ctx_seg):
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, ctx)
+            ctx.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR  # reversed Z: see _linear_depth
+        self._capacity = model.ntex
+
+    def _free_contexts(self) -> None:
+        for ctx in (self._ctx_rgb, self._ctx_seg):
+            if ctx is not None:
+                ctx.free()
+        self._ctx_rgb = self._ctx_seg = None
+
     def set_model(self, model: mujoco.MjModel, camera: str = "top") -> None:
+        """Render ``model`` from now on (uploads its textures; rebuilds the contexts only if they are too small)."""
         if model.vis.global_.offwidth < self.width or model.vis.global_.offheight < self.height:
             raise ValueError("model offscreen buffer is smaller than the renderer")
         self._gl.make_current()
-        if self._ctx is not None:
-            self._ctx.free()
+        if model.ntex > self._capacity:
+            self._make_contexts(model)
+        else:
+            for i in range(model.ntex):
+                mujoco.mjr_uploadTexture(model, self._ctx_rgb, i)
         self.model = model
-        self._ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
-        self._ctx.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR  # reversed Z: see _linear_depth
-        self._scene = mujoco.MjvScene(model, maxgeom=self._max_geom)
+        self._scene = mujoco.MjvScene(model, maxgeom=100 + 4 * model.ngeom)
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self._cam.fixedcamid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
 
@@ -58,8 +91,9 @@ class SceneRenderer:
         """(H, W, 3) uint8 RGB."""
         self._gl.make_current()
         self._update(data)
-        mujoco.mjr_render(self._rect, self._scene, self._ctx)
-        mujoco.mjr_readPixels(self._rgb, None, self._rect, self._ctx)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx_rgb)
+        mujoco.mjr_render(self._rect, self._scene, self._ctx_rgb)
+        mujoco.mjr_readPixels(self._rgb, None, self._rect, self._ctx_rgb)
         return np.flipud(self._rgb).copy()
 
     def _segment_pass(self, data: mujoco.MjData, want_depth: bool) -> tuple[np.ndarray, np.ndarray | None]:
@@ -69,8 +103,9 @@ class SceneRenderer:
         flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 1
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         try:
-            mujoco.mjr_render(self._rect, self._scene, self._ctx)
-            mujoco.mjr_readPixels(self._rgb, self._depth if want_depth else None, self._rect, self._ctx)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx_seg)
+            mujoco.mjr_render(self._rect, self._scene, self._ctx_seg)
+            mujoco.mjr_readPixels(self._rgb, self._depth if want_depth else None, self._rect, self._ctx_seg)
         finally:
             flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = 0
             flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 0
@@ -139,10 +174,9 @@ class SceneRenderer:
     def close(self) -> None:
         if self._gl is not None:
             self._gl.make_current()
-            if self._ctx is not None:
-                self._ctx.free()
+            self._free_contexts()
             self._gl.free()
-        self._gl = self._ctx = None
+        self._gl = None
 
 
 def _disjoint_passes(boxes: list[tuple[int, int, int, int]]) -> list[list[int]]:

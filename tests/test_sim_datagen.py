@@ -152,7 +152,9 @@ def test_label_contract(three_scenes):
         gen.close()
     for scene in scenes:
         # the in-memory scene equals what was written
-        assert json.loads((out / scene.scene_id / "meta.json").read_text()) == json.loads(json.dumps(scene.meta))
+        assert json.loads((out / scene.scene_id / "meta.json").read_text()) == json.loads(
+            json.dumps(scene.meta)
+        )
         shapes = scene.labelme["shapes"]
         for s in shapes:
             pts = np.array(s["points"])
@@ -176,7 +178,9 @@ def test_label_contract(three_scenes):
                 assert inst["bbox_xyxy"] == [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]
             for g in inst["grasps"]:
                 u, v = g["center_px"]
-                assert mask[int(round(v)), int(round(u))] and mask[int(v), int(u)], "grasp centre off its instance"
+                assert mask[int(round(v)), int(round(u))] and mask[int(v), int(u)], (
+                    "grasp centre off its instance"
+                )
             if inst["on_top"]:
                 assert inst["completeness"] > 0.95
 
@@ -222,7 +226,11 @@ def test_reproducible_and_shard_independent(tmp_path):
 
     run(make_cfg(tmp_path / "a", "n_scenes=3", "max_drugs=4", "seed=5"))
     for shard in (0, 1):  # the same set, written by two shards in reverse order
-        run(make_cfg(tmp_path / "b", "n_scenes=3", "max_drugs=4", "seed=5", f"shard_id={1 - shard}", "num_shards=2"))
+        run(
+            make_cfg(
+                tmp_path / "b", "n_scenes=3", "max_drugs=4", "seed=5", f"shard_id={1 - shard}", "num_shards=2"
+            )
+        )
     for i in range(3):
         sid = f"scene_{i:06d}"
         for name in ("meta.json", f"{sid}.json"):
