@@ -14,6 +14,7 @@ max_drugs: 10
 split_ratios: [0.7, 0.2, 0.1] # train/val/test, as the paper
 preview: 16                   # contact sheet + rerun recording of the first N scenes (0 = off)
 progress: true
+fsync: false                  # true: fsync each scene before its rename (safe against power loss, slower)
 
 drop:
   spawn_region_frac: [0.4, 0.4]     # drugs fall over this fraction of the tray, around a jittered centre

@@ -11,14 +11,18 @@ def polygons_from_mask(
     mask: np.ndarray, min_part_px: int = 30, simplify_px: float = 1.0
 ) -> list[list[list[float]]]:
     """One polygon per visible connected part (OpenCV contours, Douglas-Peucker simplified); tiny parts skipped."""
-    m = mask.astype(np.uint8)
+    rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+    if not len(rows):
+        return []
+    y0, x0 = int(rows[0]), int(cols[0])
+    m = mask[y0 : rows[-1] + 1, x0 : cols[-1] + 1].astype(np.uint8)
     n, cc, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     polys = []
     for i in range(1, n):
         if stats[i, cv2.CC_STAT_AREA] < min_part_px:
             continue
         part = (cc == i).astype(np.uint8)
-        contours, _ = cv2.findContours(part, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        contours, _ = cv2.findContours(part, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(x0, y0))
         c = max(contours, key=cv2.contourArea)
         c = cv2.approxPolyDP(c, simplify_px, True) if simplify_px > 0 else c
         if len(c) < 3:
@@ -43,20 +47,18 @@ def depth_to_mm(depth_m: np.ndarray, cfg, rng: np.random.Generator) -> np.ndarra
     """Metric depth -> uint16 millimetres, optionally with a D435-like noise model:
     axial noise growing with z^2 (stereo disparity error), spatially correlated on a coarse grid,
     and invalid (0) pixels at depth edges and in random small holes."""
-    z = depth_m.astype(np.float64).copy()
+    z = depth_m.astype(np.float32)
     if cfg.enabled:
         h, w = z.shape
-        sigma = cfg.sigma_m_at_1m * z**2
-        coarse = rng.normal(0.0, 1.0, (h // 8 + 1, w // 8 + 1)).astype(np.float32)
-        corr = cv2.resize(coarse, (w, h), interpolation=cv2.INTER_LINEAR)
-        fine = rng.normal(0.0, 1.0, z.shape)
-        z = z + sigma * (0.7 * corr + 0.5 * fine)
-        gy, gx = np.gradient(depth_m)
-        edges = np.hypot(gx, gy) > cfg.edge_threshold_m
-        edges = cv2.dilate(edges.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-        drop = (edges & (rng.random(z.shape) < cfg.edge_dropout)) | (rng.random(z.shape) < cfg.hole_rate)
+        coarse = rng.standard_normal((h // 8 + 1, w // 8 + 1), dtype=np.float32)
+        noise = 0.7 * cv2.resize(coarse, (w, h), interpolation=cv2.INTER_LINEAR)
+        noise += 0.5 * rng.standard_normal(z.shape, dtype=np.float32)
+        z = z + np.float32(cfg.sigma_m_at_1m) * z * z * noise
+        grad = cv2.morphologyEx(depth_m.astype(np.float32), cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
+        u = rng.random(z.shape, dtype=np.float32)
+        drop = ((grad > cfg.edge_threshold_m) & (u < cfg.edge_dropout)) | (u > 1.0 - cfg.hole_rate)
         z[drop] = 0.0
-    mm = np.round(z * 1000.0)
+    mm = np.rint(z * 1000.0)
     mm[(mm < 0) | (mm > 65535)] = 0
     return mm.astype(np.uint16)
 

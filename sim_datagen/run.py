@@ -105,7 +105,7 @@ def run(cfg: DictConfig) -> dict:
         )
         for index in bar:
             scene = gen.generate(index)
-            write_scene(scene, root)
+            write_scene(scene, root, fsync=bool(cfg.fsync))
             n_inst += len(scene.meta["instances"])
             n_redraw += scene.stats.get("redraws", 0)
     finally:

@@ -35,8 +35,11 @@ def _dump_json(obj, path: Path) -> None:
         json.dump(obj, fh, indent=1)
 
 
-def write_scene(scene, root: str | Path) -> Path:
-    """Write ``scene`` as ``root/scene_XXXXXX/`` (rgb.png, depth.png, rgb_lr.png, <id>.json, meta.json)."""
+def write_scene(scene, root: str | Path, fsync: bool = False) -> Path:
+    """Write ``scene`` as ``root/scene_XXXXXX/`` (rgb.png, depth.png, rgb_lr.png, <id>.json, meta.json).
+
+    The rename alone makes the folder safe against a killed process; ``fsync`` also makes it safe against
+    power loss (the data reach the disk before the folder becomes visible), at some speed cost."""
     root = Path(root)
     final = root / scene.scene_id
     tmp = root / f".tmp_{scene.scene_id}_{_host()}_{os.getpid()}"
@@ -49,9 +52,10 @@ def write_scene(scene, root: str | Path) -> Path:
         cv2.imwrite(str(tmp / "depth.png"), scene.depth_mm)
         _dump_json(scene.labelme, tmp / f"{scene.scene_id}.json")
         _dump_json(scene.meta, tmp / "meta.json")
-        for f in tmp.iterdir():  # data on disk before the rename makes the folder visible
-            with open(f, "rb") as fh:
-                os.fsync(fh.fileno())
+        if fsync:
+            for f in tmp.iterdir():
+                with open(f, "rb") as fh:
+                    os.fsync(fh.fileno())
         os.rename(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
