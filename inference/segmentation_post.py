@@ -231,6 +231,7 @@ def draw_detections(
     masks: np.ndarray,
     class_names: list[str],
     alpha: float = 0.45,
+    show_scores: bool = True,
 ) -> np.ndarray:
     """Overlay masks (tinted), boxes and 'name score' labels on a copy of an RGB uint8 image."""
     out = rgb.copy()
@@ -244,7 +245,7 @@ def draw_detections(
             cv2.drawContours(out, contours, -1, c, 1)
         x1, y1, x2, y2 = (int(round(v)) for v in boxes[k])
         cv2.rectangle(out, (x1, y1), (x2, y2), c, 1)
-        label = f"{class_names[int(class_ids[k])]} {scores[k]:.2f}"
+        label = class_names[int(class_ids[k])] + (f" {scores[k]:.2f}" if show_scores else "")
         (tw, th), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.4, 1)
         ty = max(y1, th + 2)
         cv2.rectangle(out, (x1, ty - th - 2), (x1 + tw + 2, ty), c, -1)

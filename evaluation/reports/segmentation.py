@@ -205,7 +205,7 @@ def gt_overlay(sample, class_names: list[str]) -> np.ndarray:
 
     n = len(sample)
     return draw_detections(
-        sample.image, sample.boxes, np.ones(n), sample.class_ids, sample.masks, class_names
+        sample.image, sample.boxes, np.ones(n), sample.class_ids, sample.masks, class_names, show_scores=False
     )
 
 
