@@ -187,6 +187,7 @@ def test_report_runs_end_to_end_from_a_checkpoint(tmp_path):
     assert metrics["n_images"] == 3 and sum(metrics["n_gt"]) == 9
     assert 0.0 <= metrics["map50"] <= 1.0 and metrics["map"] <= metrics["map50"] + 1e-9
     assert (tmp_path / "report" / "overlays.png").stat().st_size > 1000
+    assert (tmp_path / "report" / "overlays.rrd").stat().st_size > 1000
 
 
 def test_ablation_variants_compose_to_the_four_architectures(tmp_path):

@@ -7,7 +7,7 @@ first exported to ONNX (``training.export``) and then run by ``inference.Segment
 NMS + mask assembly), so the figures are those of the exported model.
 
 Writes into ``cfg.report_dir``: ``segmentation.md``, ``metrics.json``, ``overlays.png`` (ground truth | prediction
-for the first test images) and the exported ``models/`` of checkpoints.
+for the first test images) and the same as ``overlays.rrd`` (rerun), and the exported ``models/`` of checkpoints.
 """
 
 from __future__ import annotations
@@ -230,6 +230,47 @@ def overlay_sheet(samples: list, dets: list, class_names: list[str], conf: float
     return path
 
 
+def overlay_recording(
+    samples: list, dets: list, class_names: list[str], conf: float, path: Path
+) -> Path | None:
+    """The same images as a rerun recording: RGB, ground-truth and predicted class maps, predicted boxes."""
+    if not dets:
+        return None
+    import rerun as rr
+
+    from inference.segmentation_post import class_colors
+
+    colors = class_colors(len(class_names))
+    rec = rr.RecordingStream("pharmagrasp_seg_report")
+    tmp = path.with_name(f".{path.stem}.tmp.rrd")
+    rec.save(str(tmp))
+    info = [
+        rr.AnnotationInfo(id=i + 1, label=n, color=tuple(int(v) for v in colors[i]))
+        for i, n in enumerate(class_names)
+    ]
+    rec.log("/", rr.AnnotationContext(info), static=True)
+    for k, (s, d) in enumerate(zip(samples, dets)):
+        d = d.above(conf)
+        rec.set_time("image", sequence=k)
+        rec.log("image", rr.Image(s.image))
+        for name, masks, cls in (
+            ("ground_truth", s.masks, s.class_ids),
+            ("prediction", d.masks, d.class_ids),
+        ):
+            class_map = np.zeros(s.image.shape[:2], np.uint8)
+            for m, c in zip(masks, cls):
+                class_map[m] = int(c) + 1
+            rec.log(f"image/{name}", rr.SegmentationImage(class_map))
+        rec.log(
+            "image/prediction/boxes",
+            rr.Boxes2D(array=d.boxes, array_format=rr.Box2DFormat.XYXY, class_ids=d.class_ids + 1),
+        )
+    rec.flush()
+    rec.disconnect()
+    os.replace(tmp, path)
+    return path
+
+
 def write_atomic(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(text)
@@ -297,6 +338,7 @@ def run(cfg: DictConfig) -> Path:
         rows.append(metrics)
         if dets:
             overlay = overlay_sheet(samples, dets, class_names, metrics["conf"], report_dir / "overlays.png")
+            overlay_recording(samples, dets, class_names, metrics["conf"], report_dir / "overlays.rrd")
         print(
             f"{metrics['name']}: mask mAP50 {metrics['map50']:.4f}  mAP50-95 {metrics['map']:.4f}  "
             f"P {metrics['precision']:.4f}  R {metrics['recall']:.4f} (conf {metrics['conf']:.3f})  "
