@@ -1,0 +1,21 @@
+# Synthetic scenes: <root>/<scene_id>/{rgb.png, <scene_id>.json (LabelMe)}, <root>/splits/{train,val,test}.txt
+_target_: datasets.seg_data.SegDataModule
+root: ${paths.data_dir}/synth/v1
+classes: null            # null: the catalog's 10 short names (datasets.labelme.DEFAULT_CLASS_NAMES)
+imgsz: 640               # square letterbox side, a multiple of 32
+batch_size: 16
+num_workers: 2
+val_fraction: 0.2        # only for folders without splits/
+test_fraction: 0.1
+seed: ${seed}
+limit_scenes: null       # cap scenes per split (quick runs)
+aug:                     # YOLOv5 hyp.scratch-low
+  hsv_h: 0.015
+  hsv_s: 0.7
+  hsv_v: 0.4
+  degrees: 0.0
+  translate: 0.1
+  scale: 0.5
+  fliplr: 0.5
+  flipud: 0.0
+  mosaic: 1.0

@@ -1,0 +1,11 @@
+# @package _global_
+# YOLOv5-seg baseline (SPPF + FPN/PAN), the first row of the paper's ablation:  python -m training model=yolov5_seg
+defaults:
+  - yolo_easb
+  - _self_
+
+model:
+  net:
+    spp: sppf
+    neck: fpn_pan
+  export_name: yolov5_seg
