@@ -3,6 +3,7 @@
 The model card (``<name>.json`` beside ``<name>.onnx``, written by ``python -m training.export``) says the scale and
 the channel mode. In ``y`` mode the network sees the luma Y = 0.299R + 0.587G + 0.114B and the chroma is upscaled
 bicubically, computed as ``bicubic_rgb + (sr_y - Y(bicubic_rgb))`` (the same identity the training module uses).
+A ``residual`` card means the network predicts HR - bicubic(LR), so the output is ``bicubic + network``.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ class SuperResolver:
             raise ValueError(f"{card_path}: task is {self.card.get('task')!r}, not 'super_resolution'")
         self.scale = int(self.card["scale"])
         self.channels = self.card["channels"]
+        self.residual = bool(self.card.get("residual", False))  # network output = HR - bicubic(LR)
         self.y_weights = np.asarray(self.card.get("y_weights", (0.299, 0.587, 0.114)), dtype=np.float32)
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = int(threads)
@@ -53,15 +55,19 @@ class SuperResolver:
                 f"SuperResolver expects an RGB uint8 image (H, W, 3), got {rgb.dtype} {rgb.shape}"
             )
         h, w = rgb.shape[:2]
-        if self.channels == "rgb":
-            x = np.ascontiguousarray(rgb.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
-            out = self.run_network(x)[0].transpose(1, 2, 0) * 255.0
-        else:
-            y = (rgb.astype(np.float32) @ self.y_weights) / 255.0
-            sr_y = self.run_network(y[None, None])[0, 0] * 255.0
+        base = None
+        if self.residual or self.channels == "y":
             # float resize: the bicubic overshoot is kept until the final clip, as in training
             base = cv2.resize(
                 rgb.astype(np.float32), (w * self.scale, h * self.scale), interpolation=cv2.INTER_CUBIC
             )
-            out = base + (sr_y - base @ self.y_weights)[..., None]
+        if self.channels == "rgb":
+            x = np.ascontiguousarray(rgb.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
+            out = self.run_network(x)[0].transpose(1, 2, 0) * 255.0
+            if self.residual:
+                out += base
+        else:
+            y = (rgb.astype(np.float32) @ self.y_weights) / 255.0
+            sr_y = self.run_network(y[None, None])[0, 0] * 255.0
+            out = base + (sr_y if self.residual else sr_y - base @ self.y_weights)[..., None]
         return np.clip(out + 0.5, 0, 255).astype(np.uint8)

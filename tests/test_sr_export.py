@@ -16,9 +16,11 @@ NETS = {
 }
 
 
-def _module(name, channels):
+def _module(name, channels, residual=True):
     torch.manual_seed(0)
-    module = SuperResolutionModule(OmegaConf.create(NETS[name]), scale=2, channels=channels, export_name=name)
+    module = SuperResolutionModule(
+        OmegaConf.create(NETS[name]), scale=2, channels=channels, residual=residual, export_name=name
+    )
     # non-trivial weights, so that parity is not checked on a near-zero output
     for p in module.net.parameters():
         p.data.add_(0.02 * torch.randn_like(p))
@@ -47,8 +49,9 @@ def test_onnx_parity_at_two_sizes_and_card(tmp_path, name, channels):
 
 
 @pytest.mark.parametrize("channels", ["y", "rgb"])
-def test_super_resolver_matches_the_training_module(tmp_path, channels):
-    module = _module("srcnn", channels)
+@pytest.mark.parametrize("residual", [True, False])
+def test_super_resolver_matches_the_training_module(tmp_path, channels, residual):
+    module = _module("srcnn", channels, residual)
     card = module.export_onnx(tmp_path, "srcnn")
     (tmp_path / "srcnn.json").write_text(json.dumps(card))
     resolver = SuperResolver(tmp_path / "srcnn.onnx")

@@ -5,6 +5,10 @@ YCrCb) as the paper does, and takes the chroma from the bicubic upscale. Because
 Y weight in every channel, "SR Y + bicubic CbCr" is exactly ``bicubic_rgb + (sr_y - Y(bicubic_rgb))``. ``rgb`` maps the
 three channels directly. Inputs/outputs are in [0, 1] (pixel / 255).
 
+``residual`` (not in the paper, on by default because the short CPU budget needs it) trains the network to predict
+HR - bicubic(LR): the same layers, the same cost in ``y`` mode (the bicubic image is needed for the chroma anyway),
+and it starts from bicubic quality instead of from a blank image. ``model.residual=false`` is the paper's output.
+
 Validation PSNR (the monitored ``val/psnr``) is a quick torch PSNR on Y with a ``scale``-pixel border crop, for
 model selection only; the reported PSNR/SSIM come from skimage in ``evaluation/reports/super_resolution.py``.
 """
@@ -55,6 +59,7 @@ class SuperResolutionModule(ExportableModule):
         net: DictConfig,
         scale: int = 2,
         channels: str = "y",
+        residual: bool = True,
         loss: str = "l1",
         lr: float = 1e-3,
         weight_decay: float = 0.0,
@@ -73,6 +78,7 @@ class SuperResolutionModule(ExportableModule):
         if loss not in ("l1", "mse"):
             raise ConfigError(f"model.loss={loss!r}: use 'l1' or 'mse'")
         self.scale, self.channels, self.export_name = int(scale), channels, export_name
+        self.residual = bool(residual)
         net_cfg = OmegaConf.to_container(net, resolve=True) if isinstance(net, DictConfig) else dict(net)
         self.net = hydra.utils.instantiate(net_cfg, channels=1 if channels == "y" else 3, scale=self.scale)
         self.loss_fn = F.l1_loss if loss == "l1" else F.mse_loss
@@ -83,10 +89,11 @@ class SuperResolutionModule(ExportableModule):
     # ------------------------------------------------------------------ forward in RGB
     def upscale(self, lr_rgb: torch.Tensor) -> torch.Tensor:
         """(N, 3, H, W) -> (N, 3, kH, kW) in [0, 1] (unclamped), doing the Y/CbCr handling in ``y`` mode."""
-        if self.channels == "rgb":
-            return self.net(lr_rgb)
         base = bicubic(lr_rgb, self.scale)
-        return base + (self.net(rgb_to_y(lr_rgb)) - rgb_to_y(base))
+        if self.channels == "rgb":
+            return self.net(lr_rgb) + (base if self.residual else 0)
+        sr_y = self.net(rgb_to_y(lr_rgb))
+        return base + (sr_y if self.residual else sr_y - rgb_to_y(base))
 
     def forward(self, lr: torch.Tensor) -> torch.Tensor:
         return self.net(lr)
@@ -96,7 +103,8 @@ class SuperResolutionModule(ExportableModule):
         lr, hr = batch["lr"], batch["hr"]
         if self.channels == "y":
             lr, hr = rgb_to_y(lr), rgb_to_y(hr)
-        loss = self.loss_fn(self.net(lr), hr)
+        target = hr - bicubic(lr, self.scale) if self.residual else hr
+        loss = self.loss_fn(self.net(lr), target)
         self.log("train/loss", loss, prog_bar=True, on_step=True, on_epoch=False)
         return loss
 
@@ -225,6 +233,7 @@ class SuperResolutionModule(ExportableModule):
             else dict(self.hparams.net),
             "scale": self.scale,
             "channels": self.channels,
+            "residual": self.residual,
             "input": {
                 "name": "lr",
                 "shape": ["batch", c, "height", "width"],
@@ -237,6 +246,9 @@ class SuperResolutionModule(ExportableModule):
                 "clip": [0, 1],
             },
             "normalisation": "pixel / 255, no mean/std",
+            "residual_note": "sr = output + bicubic(input): the network predicts the detail bicubic misses"
+            if self.residual
+            else "sr = output",
             "colour": (
                 "input is the luma Y = 0.299R + 0.587G + 0.114B of the LR RGB image; chroma (CbCr) is upscaled "
                 "bicubically: rgb_out = bicubic_rgb + (sr_y - Y(bicubic_rgb))"

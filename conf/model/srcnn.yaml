@@ -12,6 +12,7 @@ model:
     m: 4               # number of 3x3 mapping layers (paper)
   scale: 2             # k, the deconvolution stride = upscaling factor (paper)
   channels: y          # y (paper: c = 1, chroma bicubic) | rgb; y measured better, see the issue-4 closing note
+  residual: true       # not in the paper: predict HR - bicubic(LR) (same layers); false = the paper's output
   loss: l1             # l1 | mse
   lr: 1.0e-3           # Adam
   weight_decay: 0.0

@@ -11,6 +11,7 @@ model:
     n2: 32
   scale: 2
   channels: y
+  residual: true       # not in the paper: predict HR - bicubic(LR) (same layers); false = the paper's output
   loss: l1
   lr: 1.0e-3
   weight_decay: 0.0
