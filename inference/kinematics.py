@@ -152,7 +152,9 @@ class UR5:
                 for s3 in (1.0, -1.0):
                     th3 = s3 * np.arccos(np.clip(c3, -1, 1))
                     th2 = np.arctan2(py, px) - np.arctan2(a3 * np.sin(th3), a2 + a3 * np.cos(th3))
-                    T13 = dh_transform(th2, self.d[1], a2, self.alpha[1]) @ dh_transform(th3, self.d[2], a3, self.alpha[2])
+                    T13 = dh_transform(th2, self.d[1], a2, self.alpha[1]) @ dh_transform(
+                        th3, self.d[2], a3, self.alpha[2]
+                    )
                     T34 = np.linalg.inv(T13) @ T14
                     th4 = np.arctan2(T34[1, 0], T34[0, 0])
                     solutions.append([th1, th2, th3, th4, th5, th6])
@@ -161,7 +163,9 @@ class UR5:
         q = np.asarray(solutions)
         return np.angle(np.exp(1j * q))  # wrap to (−π, π]
 
-    def nearest(self, target: np.ndarray, reference, position_min=-2 * np.pi, position_max=2 * np.pi) -> np.ndarray:
+    def nearest(
+        self, target: np.ndarray, reference, position_min=-2 * np.pi, position_max=2 * np.pi
+    ) -> np.ndarray:
         """The IK solution closest (L2 in joint space) to ``reference``, each joint moved by ±2π to the
         equivalent angle nearest the reference inside the limits. Raises IKError if none fits."""
         return choose_nearest(self.inverse(target), reference, position_min, position_max)

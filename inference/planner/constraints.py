@@ -93,7 +93,8 @@ class BatchEvaluator:
         c1, c2, c3 = cub[:, :, 1], cub[:, :, 2], cub[:, :, 3]  # (P, 2, J)
         vertex = np.minimum(np.maximum(-c2 / np.where(c3 == 0, np.inf, 3.0 * c3), 0.0), 1.0)
         dv_cub = np.maximum(
-            np.maximum(np.abs(c1), np.abs(c1 + 2.0 * c2 + 3.0 * c3)), np.abs(c1 + vertex * (2.0 * c2 + 3.0 * c3 * vertex))
+            np.maximum(np.abs(c1), np.abs(c1 + 2.0 * c2 + 3.0 * c3)),
+            np.abs(c1 + vertex * (2.0 * c2 + 3.0 * c3 * vertex)),
         )
         da_cub = np.maximum(np.abs(2.0 * c2), np.abs(2.0 * c2 + 6.0 * c3))
         # quintic h2: extrema of p' at roots of p'' (cubic), of p'' at roots of p''' (quadratic)
@@ -112,7 +113,9 @@ class BatchEvaluator:
         da_q = np.abs(f2 + r * (f3 + r * (f4 + r * f5))).max(axis=-1)
         # physical maxima relative to the limits
         tc, t2 = t[:, [0, 2], None], t[:, 1, None]
-        v_ratio = np.maximum((dv_cub / tc * self.inv_v).max(axis=(1, 2)), (dv_q / t2 * self.inv_v).max(axis=1))
+        v_ratio = np.maximum(
+            (dv_cub / tc * self.inv_v).max(axis=(1, 2)), (dv_q / t2 * self.inv_v).max(axis=1)
+        )
         a_ratio = np.maximum(
             (da_cub / (tc * tc) * self.inv_a).max(axis=(1, 2)), (da_q / (t2 * t2) * self.inv_a).max(axis=1)
         )
@@ -129,13 +132,15 @@ class BatchEvaluator:
         if not ok.all():  # the hull is only sufficient: a sampled overshoot is a certain violation,
             doubtful = np.flatnonzero(~ok)  # the rest is decided exactly
             samples = quintic[doubtful] @ _SAMPLE_POWERS  # (n, J, 16)
-            certain = ((samples < self.limits.position_min[:, None]) | (samples > self.limits.position_max[:, None])).any(
-                axis=(1, 2)
-            )
+            certain = (
+                (samples < self.limits.position_min[:, None]) | (samples > self.limits.position_max[:, None])
+            ).any(axis=(1, 2))
             doubtful = doubtful[~certain]
             if doubtful.size:
                 lo, hi = position_range(quintic[doubtful])
-                ok[doubtful] = ((lo >= self.limits.position_min) & (hi <= self.limits.position_max)).all(axis=1)
+                ok[doubtful] = ((lo >= self.limits.position_min) & (hi <= self.limits.position_max)).all(
+                    axis=1
+                )
         return ok
 
 
@@ -171,7 +176,10 @@ def check(trajectory: Trajectory, limits: Limits, tcp: TcpSpeed | None = None) -
         ratio = float(tcp.ratio(trajectory.coeffs[None], trajectory.durations[None], tcp.check_samples)[0])
         tcp_max, scale = ratio * tcp.cap, max(scale, ratio)
     bad = []
-    for name, value, limit in (("velocity", vmax, limits.velocity), ("acceleration", amax, limits.acceleration)):
+    for name, value, limit in (
+        ("velocity", vmax, limits.velocity),
+        ("acceleration", amax, limits.acceleration),
+    ):
         for j in np.flatnonzero(value > limit * (1 + RTOL)):
             bad.append(f"joint {j} {name} {value[j]:.6g} > {limit[j]:.6g}")
     tol = RTOL * np.maximum(1.0, np.abs(limits.position_max - limits.position_min))

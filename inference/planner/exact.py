@@ -6,7 +6,9 @@ feasible total time with that ratio is F(t) = (t1 + t2 + t3) · k(t), invariant 
 optimum is therefore a 2-D problem: we parameterise the ratio by y = (ln t1/t2, ln t3/t2), evaluate a
 coarse grid over [−R, R]² in one batch, then refine the best few cells with shrinking local grids
 (one batched evaluation per round for all candidates; after ``candidate_rounds`` only the leading
-basin is kept) until the step is below ``tolerance`` (in log-ratio; T is then exact to about 1e-7).
+basin is kept) until the step is below ``tolerance``. Where two limits bind at once the optimum lies
+in a narrow curved valley that a grid search leaves early (errors up to ~4e-6 in T measured), so a
+batched evolution strategy with covariance adaptation then polishes the point (``polish``).
 """
 
 from __future__ import annotations
@@ -48,16 +50,33 @@ class ExactOptimum:
         shrink: float = 3.0,
         candidates: int = 2,
         candidate_rounds: int = 2,
-        tolerance: float = 1e-6,
+        tolerance: float = 1e-3,
         max_rounds: int = 60,
+        polish: bool = True,
+        polish_samples: int = 24,
+        polish_generations: int = 60,
+        polish_tolerance: float = 1e-5,
+        seed: int = 0,
     ):
         if log_ratio_range <= 0 or coarse_points < 3 or local_points < 3 or local_points % 2 == 0:
-            raise ConfigError("planner: need log_ratio_range > 0, coarse_points >= 3 and odd local_points >= 3")
+            raise ConfigError(
+                "planner: need log_ratio_range > 0, coarse_points >= 3 and odd local_points >= 3"
+            )
         if not 1.0 < shrink < local_points:
             raise ConfigError(f"planner.shrink must lie in (1, local_points), got {shrink}")
         self.R, self.coarse, self.local = float(log_ratio_range), int(coarse_points), int(local_points)
-        self.shrink, self.candidates, self.candidate_rounds = float(shrink), int(candidates), int(candidate_rounds)
+        self.shrink, self.candidates, self.candidate_rounds = (
+            float(shrink),
+            int(candidates),
+            int(candidate_rounds),
+        )
         self.tolerance, self.max_rounds = float(tolerance), int(max_rounds)
+        self.polish, self.polish_samples, self.polish_generations = (
+            bool(polish),
+            int(polish_samples),
+            int(polish_generations),
+        )
+        self.seed, self.polish_tolerance = int(seed), float(polish_tolerance)
         h = self.local // 2
         g = np.arange(-h, h + 1, dtype=float)
         self._offsets = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)  # (L², 2) in steps
@@ -85,7 +104,11 @@ class ExactOptimum:
         best_f = self.objective(centres, evaluator)
         rounds = 0
         while rounds < self.max_rounds and steps.max() > self.tolerance:
-            pts = centres[:, None, :] + steps[:, None, None] * self._offsets[None]  # (C, L², 2)
+            # the local grid turns by the golden angle each round: an optimum in a narrow diagonal valley
+            # (two limits active at once) is then not missed by an axis-aligned pattern
+            a = rounds * 2.399963229728653
+            rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+            pts = centres[:, None, :] + steps[:, None, None] * (self._offsets @ rot.T)[None]  # (C, L², 2)
             vals = self.objective(pts.reshape(-1, 2), evaluator).reshape(pts.shape[:2])
             n_eval += vals.size
             i = np.argmin(vals, axis=1)
@@ -93,16 +116,54 @@ class ExactOptimum:
             centres = np.where(improved[:, None], pts[np.arange(len(i)), i], centres)
             best_f = np.where(improved, vals[np.arange(len(i)), i], best_f)
             on_edge = improved & self._edge[i]
-            steps = np.where(on_edge, steps, steps / self.shrink)  # keep the step while walking
+            steps = np.where(
+                on_edge, steps, np.where(improved, steps / np.sqrt(self.shrink), steps / self.shrink)
+            )
             rounds += 1
             if rounds == self.candidate_rounds and len(centres) > 1:  # keep only the leading basin
                 c = int(np.argmin(best_f))
                 centres, steps, best_f = centres[c : c + 1], steps[c : c + 1], best_f[c : c + 1]
         c = int(np.argmin(best_f))
-        t = _durations(centres[c : c + 1])
+        centre, f_centre = centres[c], best_f[c]
+        if self.polish:
+            centre, f_centre, n_polish, g = self._polish(centre, f_centre, evaluator, max(steps[c], 1e-4))
+            n_eval += n_polish
+            rounds += g
+        t = _durations(centre[None])
         k, _ = evaluator(t)
         durations = t[0] * k[0]
         return ExactResult(durations, float(durations.sum()), time.perf_counter() - t0, n_eval + 2, rounds)
+
+    def _polish(self, centre, f_centre, evaluator, sigma):
+        """Elitist evolution strategy with a rank-μ covariance update, batched per generation.
+
+        Where two limits bind at once the optimum sits at the bottom of a narrow curved valley that
+        a grid pattern search crawls along only slowly; the covariance learns the valley direction.
+        """
+        rng = np.random.default_rng(self.seed)
+        lam, mu = self.polish_samples, max(2, self.polish_samples // 4)
+        w = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
+        w /= w.sum()
+        C = np.eye(2)
+        n_eval = 0
+        for g in range(1, self.polish_generations + 1):
+            A = np.linalg.cholesky(C + 1e-300 * np.eye(2))
+            z = rng.standard_normal((lam, 2)) @ A.T
+            y = centre + sigma * z
+            f = self.objective(y, evaluator)
+            n_eval += lam
+            order = np.argsort(f)
+            best = order[:mu]
+            C = 0.7 * C + 0.3 * (w[:, None, None] * z[best, :, None] * z[best, None, :]).sum(axis=0)
+            C /= np.sqrt(max(np.linalg.det(C), 1e-300))  # keep the volume: σ carries the scale
+            if f[order[0]] < f_centre:
+                centre, f_centre = y[order[0]], f[order[0]]
+                sigma *= 1.3
+            else:
+                sigma *= 0.6
+            if sigma * np.sqrt(np.linalg.eigvalsh(C)[-1]) < self.polish_tolerance:
+                break
+        return centre, f_centre, n_eval, g
 
     def _distinct_minima(self, grid: np.ndarray, f: np.ndarray, spacing: float) -> np.ndarray:
         """The best grid points, at most ``candidates``, at least two cells apart (distinct basins)."""

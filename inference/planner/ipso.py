@@ -81,7 +81,9 @@ class ImprovedPSO(ParticleSwarm):
         if not 0 < tent_phi < 1:
             raise ConfigError(f"planner.tent_phi must lie in (0, 1), got {tent_phi}")
         if not (0 < alpha_end <= alpha_start < 1):
-            raise ConfigError(f"planner: need 0 < alpha_end <= alpha_start < 1, got {alpha_end}, {alpha_start}")
+            raise ConfigError(
+                f"planner: need 0 < alpha_end <= alpha_start < 1, got {alpha_end}, {alpha_start}"
+            )
         self.w_max, self.w_min, self.c11, self.c21 = float(w_max), float(w_min), float(c11), float(c21)
         self.chaotic_init, self.logistic_mu = bool(chaotic_init), float(logistic_mu)
         self.perturbation, self.tent_phi = bool(perturbation), float(tent_phi)
@@ -122,7 +124,9 @@ class ImprovedPSO(ParticleSwarm):
         bad = (th <= 1e-12) | (th >= 1.0 - 1e-12)
         th[bad] = rng.uniform(0.01, 0.99, size=int(bad.sum()))
         self._tent[chosen] = th
-        alpha = self.alpha_start * (self.alpha_end / self.alpha_start) ** ((n - 1) / max(self.n_iterations - 1, 1))
+        alpha = self.alpha_start * (self.alpha_end / self.alpha_start) ** (
+            (n - 1) / max(self.n_iterations - 1, 1)
+        )
         span = self.hi - self.lo
         p_hat = (gbest - self.lo) / span  # P_d normalised to [0, 1]
         psi = (1.0 - alpha) * p_hat + alpha * th  # ψ⁺

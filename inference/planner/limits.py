@@ -50,11 +50,15 @@ class Limits:
             arr = getattr(self, key)
             if np.any(arr <= 0):
                 bad = [i for i in range(j) if arr[i] <= 0]
-                raise ConfigError(f"limits.{key}: must be > 0 on every joint, joints {bad} are {arr[bad].tolist()}")
+                raise ConfigError(
+                    f"limits.{key}: must be > 0 on every joint, joints {bad} are {arr[bad].tolist()}"
+                )
         if np.any(self.position_min >= self.position_max):
             raise ConfigError("limits.position_min must be below limits.position_max on every joint")
         if self.tcp_speed is not None and not (np.isfinite(self.tcp_speed) and self.tcp_speed > 0):
-            raise ConfigError(f"limits.tcp_speed.cap: an unreachable TCP cap {self.tcp_speed} m/s; it must be > 0")
+            raise ConfigError(
+                f"limits.tcp_speed.cap: an unreachable TCP cap {self.tcp_speed} m/s; it must be > 0"
+            )
 
     @property
     def n_joints(self) -> int:
@@ -83,19 +87,30 @@ class Limits:
         tcp = cfg.get("tcp_speed") or {}
         cap = float(tcp["cap"]) if tcp.get("enabled", False) else None
         return cls.build(
-            int(cfg["n_joints"]), cfg["velocity"], cfg["acceleration"], cfg["position_min"], cfg["position_max"], cap
+            int(cfg["n_joints"]),
+            cfg["velocity"],
+            cfg["acceleration"],
+            cfg["position_min"],
+            cfg["position_max"],
+            cap,
         )
 
     def check_waypoints(self, waypoints) -> np.ndarray:
         """Return the (4, J) float array, or raise ValueError naming the problem."""
         q = np.asarray(waypoints, dtype=float)
         if q.ndim != 2 or q.shape[0] != 4:
-            raise ValueError(f"waypoints: expected shape (4, n_joints) = start, lift-off, set-down, goal; got {q.shape}")
+            raise ValueError(
+                f"waypoints: expected shape (4, n_joints) = start, lift-off, set-down, goal; got {q.shape}"
+            )
         if q.shape[1] != self.n_joints:
-            raise ValueError(f"waypoints: wrong joint count {q.shape[1]}, the limits are for {self.n_joints} joints")
+            raise ValueError(
+                f"waypoints: wrong joint count {q.shape[1]}, the limits are for {self.n_joints} joints"
+            )
         if not np.all(np.isfinite(q)):
             rows, cols = np.nonzero(~np.isfinite(q))
-            raise ValueError(f"waypoints: NaN/inf at (waypoint, joint) {list(zip(rows.tolist(), cols.tolist()))}")
+            raise ValueError(
+                f"waypoints: NaN/inf at (waypoint, joint) {list(zip(rows.tolist(), cols.tolist()))}"
+            )
         low, high = q < self.position_min, q > self.position_max
         if np.any(low | high):
             w, j = np.argwhere(low | high)[0]

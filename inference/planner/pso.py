@@ -61,10 +61,14 @@ class ParticleSwarm:
         record_positions: bool = False,
     ):
         if n_particles < 2 or n_iterations < 1:
-            raise ConfigError(f"planner: need n_particles >= 2 and n_iterations >= 1, got {n_particles}, {n_iterations}")
+            raise ConfigError(
+                f"planner: need n_particles >= 2 and n_iterations >= 1, got {n_particles}, {n_iterations}"
+            )
         lo, hi = float(bounds[0]), float(bounds[1])
         if not (0 < lo < hi):
-            raise ConfigError(f"planner.bounds: need 0 < low < high (seconds per segment), got {list(bounds)}")
+            raise ConfigError(
+                f"planner.bounds: need 0 < low < high (seconds per segment), got {list(bounds)}"
+            )
         if constraint not in CONSTRAINTS:
             raise ConfigError(f"planner.constraint: {constraint!r} is not one of {CONSTRAINTS}")
         self.n_particles, self.n_iterations = int(n_particles), int(n_iterations)
