@@ -21,7 +21,7 @@ drop:
   centre_jitter_frac: 0.1
   min_height_m: 0.01
   gap_m: 0.005
-  max_speed_mps: 0.3          # common horizontal velocity, as out of a slanted dispensing slot
+  max_speed_mps: 0.2          # common horizontal velocity, as out of a slanted dispensing slot
   spin_radps: 2.0
 
 settle:
@@ -30,9 +30,9 @@ settle:
   check_every_s: 0.02
   hold_s: 0.1
   lin_tol_mps: 0.01
-  ang_tol_radps: 0.1
+  ang_tol_radps: 0.2
   max_redraws: 20
-  tray_tolerance_m: 0.004      # a drug may stick out of the inner tray by this much (leaning on a wall)
+  tray_tolerance_m: 0.01       # a drug may reach this far past the inner wall face (leaning on the rim), no further
 
 randomize:
   tray_brightness: [0.65, 0.95]   # light tray (keeps the near-white Yun hard case)

@@ -29,6 +29,7 @@ from sim_datagen.cell import (
 from sim_datagen.grasps import GraspParams, image_grasps, support_width
 from sim_datagen.labels import degrade_lr, depth_to_mm, labelme_doc, polygons_from_mask
 from sim_datagen.render import SceneRenderer, project
+from sim_datagen.writer import write_scene
 
 import mujoco  # noqa: E402  isort: skip
 
@@ -118,9 +119,9 @@ def draw_look(cfg: DictConfig, rng: np.random.Generator, p: CellParams) -> Look:
     )
 
 
-def draw_drops(cfg: DictConfig, rng: np.random.Generator, catalog: list[DrugSpec], p: CellParams):
-    """1..10 drugs at random poses above the tray, stacked so no two bounding spheres intersect."""
-    n = int(rng.integers(cfg.min_drugs, cfg.max_drugs + 1))
+def draw_drops(cfg: DictConfig, rng: np.random.Generator, catalog: list[DrugSpec], p: CellParams, n: int):
+    """``n`` drugs of random classes at random poses above the tray, stacked so no two bounding spheres
+    intersect."""
     classes = rng.integers(0, len(catalog), n)
     fx, fy = cfg.drop.spawn_region_frac
     sx, sy = p.tray_size_m
@@ -131,7 +132,7 @@ def draw_drops(cfg: DictConfig, rng: np.random.Generator, catalog: list[DrugSpec
         spec = catalog[int(c)]
         r = spec.bounding_radius_m
         xy = centre + rng.uniform(-0.5, 0.5, 2) * np.array([sx * fx, sy * fy])
-        xy = np.clip(xy, [-sx / 2 + r * 0.7, -sy / 2 + r * 0.7], [sx / 2 - r * 0.7, sy / 2 - r * 0.7])
+        xy = np.clip(xy, [-sx / 2 + r, -sy / 2 + r], [sx / 2 - r, sy / 2 - r])
         z = r + cfg.drop.min_height_m
         for q, rq in placed:
             dxy = np.linalg.norm(q[:2] - xy)
@@ -223,9 +224,10 @@ class SceneGenerator:
         cfg = self.cfg
         rng = np.random.default_rng([int(cfg.seed), int(index)])
         p = self.params
+        n_drugs = int(rng.integers(cfg.min_drugs, cfg.max_drugs + 1))  # fixed across re-draws: stays uniform
         for attempt in range(int(cfg.settle.max_redraws) + 1):
             scene_look = look if look is not None else draw_look(cfg, rng, p)
-            scene_drops = drops if drops is not None else draw_drops(cfg, rng, self.catalog, p)
+            scene_drops = drops if drops is not None else draw_drops(cfg, rng, self.catalog, p, n_drugs)
             placements = [Placement(self.catalog[c], tuple(pos), tuple(quat)) for c, pos, quat in scene_drops]
             model = build_cell_spec(
                 placements, p, scene_look, texture_slots_px=int(cfg.render.tex_px)
@@ -356,4 +358,4 @@ def generate_scene(cfg: DictConfig, index: int) -> Scene:
     return gen.generate(index)
 
 
-__all__ = ["Scene", "SceneGenerator", "SceneRejected", "generate_scene", "scene_id"]
+__all__ = ["Scene", "SceneGenerator", "SceneRejected", "generate_scene", "scene_id", "write_scene"]

@@ -8,6 +8,8 @@ pass (their segmentation masks do not interact), which cuts the number of passes
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from sim_datagen import gl  # noqa: F401
@@ -32,6 +34,11 @@ class SceneRenderer:
     def __init__(self, template: mujoco.MjModel, width: int = 640, height: int = 480, offsamples: int = 4):
         self.width, self.height = width, height
         self.offsamples = offsamples
+        if "glfw" in getattr(gl_context.GLContext, "__module__", "") and not os.environ.get("DISPLAY"):
+            raise RuntimeError(
+                "mujoco was imported before MUJOCO_GL=egl was set, so it chose GLFW, which needs a display: "
+                "import sim_datagen before mujoco, or export MUJOCO_GL=egl"
+            )
         self._gl = gl_context.GLContext(width, height)
         self._gl.make_current()
         self._rect = mujoco.MjrRect(0, 0, width, height)

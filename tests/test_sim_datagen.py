@@ -113,7 +113,15 @@ def test_three_scenes_end_to_end(three_scenes):
     splits = {n: (out / "splits" / f"{n}.txt").read_text().split() for n in ("train", "val", "test")}
     assert sorted(sum(splits.values(), [])) == ids
     assert (out / "catalog.yaml").is_file()
-    assert (out / "contact_sheet.png").stat().st_size > 0 and (out / "preview.rrd").stat().st_size > 0
+    assert cv2.imread(str(out / "contact_sheet.png")) is not None
+    rerun_cli = Path(sys.executable).with_name("rerun")
+    if rerun_cli.exists():
+        proc = subprocess.run(
+            [str(rerun_cli), "rrd", "verify", str(out / "preview.rrd")], capture_output=True, timeout=60
+        )
+        assert proc.returncode == 0, proc.stderr
+    else:
+        assert (out / "preview.rrd").stat().st_size > 0
     assert not list(out.glob(".tmp_*"))
 
 
@@ -212,6 +220,15 @@ def test_completeness_isolated_and_covered(generator):
     assert niu["completeness"] == 1.0 and niu["on_top"]
     # a grasp across Yin right next to Niu collides; Niu's own grasps are on top
     assert niu["grasps"] and all(g["on_top"] for g in niu["grasps"])
+
+
+def test_grasps_blocked_by_a_touching_neighbour(generator):
+    # two Amo boxes side by side, 5 mm apart across their narrow side: no jaw fits between them
+    flat = (1, 0, 0, 0)
+    scene = generator.generate(3, drops=[(1, (0.0, 0.0275, 0.011), flat), (1, (0.0, -0.0275, 0.011), flat)])
+    for inst in scene.meta["instances"]:
+        assert inst["grasps"] and inst["on_top"]
+        assert not any(g["collision_free"] for g in inst["grasps"]), "a jaw would land on the neighbour"
 
 
 def test_upright_cylinder_is_unconstrained(generator):
