@@ -4,9 +4,9 @@ defaults:
   - sim: cell
   - _self_
 
-out: data/synth/dev           # the data set root (relative to the current directory)
-n_scenes: 60
-seed: 0
+out: data/synth/v1            # the data set root (relative to the current directory)
+n_scenes: 600                 # the paper's 600 images -> 420/120/60
+seed: 0                       # scene i is drawn from RNG (seed, i): independent of shards and order
 shard_id: 0                   # this process writes scenes i with i % num_shards == shard_id
 num_shards: 1
 min_drugs: 1                  # drugs per scene, uniform in [min_drugs, max_drugs]

@@ -6,12 +6,14 @@ Resumable: finished ``scene_XXXXXX`` folders are skipped, stale temp folders are
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import time
 from pathlib import Path
 
-from omegaconf import DictConfig
+import yaml
+from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from datasets.errors import ConfigError
@@ -69,16 +71,47 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"out: {out} is not writable; choose a writable folder")
 
 
+# keys that do not change what a scene looks like: runs differing only in these may share a data set
+RUN_ONLY_KEYS = ("out", "n_scenes", "shard_id", "num_shards", "preview", "progress", "fsync", "split_ratios")
+MANIFEST = "datagen_config.yaml"
+
+
+def check_same_config(root: Path, cfg: DictConfig) -> None:
+    """A data set folder holds scenes of one config: refuse to mix, write the manifest on first use."""
+    conf = OmegaConf.to_container(cfg, resolve=True)
+    conf = {k: v for k, v in conf.items() if k not in RUN_ONLY_KEYS and k != "hydra"}
+    path = root / MANIFEST
+    if path.is_file():
+        old = yaml.safe_load(path.read_text())
+        if old != conf:
+            diff = sorted(k for k in set(old) | set(conf) if old.get(k) != conf.get(k))
+            raise ConfigError(
+                f"out: {root} was generated with a different config ({', '.join(diff)} differ, see {path}); "
+                "use another out, or the same settings to resume"
+            )
+        return
+    existing = sorted(root.glob("scene_*/meta.json"))
+    if existing:
+        seed = json.loads(existing[0].read_text()).get("seed")
+        if seed != int(cfg.seed):
+            raise ConfigError(f"seed: {root} holds scenes of seed={seed}, not {cfg.seed}; use another out")
+    tmp = root / f".{MANIFEST}.{os.getpid()}.tmp"
+    tmp.write_text(yaml.safe_dump(conf, sort_keys=True))
+    os.replace(tmp, path)
+
+
 def run(cfg: DictConfig) -> dict:
     """Generate this shard's missing scenes of ``cfg.out``; return a summary."""
     validate(cfg)
     from sim_datagen.catalog import load_catalog
-    from sim_datagen.generate import SceneGenerator
+    from sim_datagen.generate import SceneGenerator, SceneRejected
 
     root = Path(str(cfg.out))
     catalog = load_catalog(cfg.sim.catalog)
     shard, shards = int(cfg.shard_id), int(cfg.num_shards)
-    removed = clean_stale_temps(root, shard, shards)
+    with dataset_lock(root):
+        check_same_config(root, cfg)
+        removed = clean_stale_temps(root, shard, shards)
     if removed:
         log.info("removed %d stale temp folder(s): %s", len(removed), ", ".join(removed[:5]))
     done = finished_indices(root)
@@ -94,6 +127,7 @@ def run(cfg: DictConfig) -> dict:
     gen = SceneGenerator(cfg, catalog)
     t0 = time.perf_counter()
     n_inst = n_redraw = 0
+    failed: list[int] = []
     try:
         bar = tqdm(
             todo,
@@ -104,7 +138,12 @@ def run(cfg: DictConfig) -> dict:
             dynamic_ncols=True,
         )
         for index in bar:
-            scene = gen.generate(index)
+            try:
+                scene = gen.generate(index)
+            except SceneRejected as err:  # every re-draw failed: report it, finish the others
+                log.warning("scene %d skipped: %s after %d re-draws", index, err, cfg.settle.max_redraws)
+                failed.append(index)
+                continue
             write_scene(scene, root, fsync=bool(cfg.fsync))
             n_inst += len(scene.meta["instances"])
             n_redraw += scene.stats.get("redraws", 0)
@@ -117,10 +156,11 @@ def run(cfg: DictConfig) -> dict:
     summary = {
         "out": str(root),
         "shard_id": shard,
-        "generated": len(todo),
+        "generated": len(todo) - len(failed),
+        "failed": failed,
         "wall_s": round(wall, 2),
-        "scenes_per_s": round(len(todo) / wall, 3) if wall > 0 and todo else None,
-        "mean_instances": round(n_inst / len(todo), 2) if todo else None,
+        "scenes_per_s": round((len(todo) - len(failed)) / wall, 3) if wall > 0 and todo else None,
+        "mean_instances": round(n_inst / (len(todo) - len(failed)), 2) if len(todo) > len(failed) else None,
         "redraws": n_redraw,
         "splits": counts,
         "preview": preview_paths,

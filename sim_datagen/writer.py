@@ -24,6 +24,9 @@ from sim_datagen.catalog import DrugSpec, save_catalog
 
 SCENE_RE = re.compile(r"^scene_(\d{6,})$")
 TMP_RE = re.compile(r"^\.tmp_scene_(\d{6,})_(.+)_(\d+)$")
+ROOT_TMP_RE = re.compile(
+    r"^\..+\.(\d+)\.tmp(\.\w+)?$"
+)  # .catalog.yaml.<pid>.tmp, .preview.<pid>.tmp.rrd, ...
 
 
 def _host() -> str:
@@ -95,6 +98,10 @@ def clean_stale_temps(root: str | Path, shard_id: int, num_shards: int) -> list[
     for entry in os.scandir(root):
         m = TMP_RE.match(entry.name)
         if not m:
+            r = ROOT_TMP_RE.match(entry.name)
+            if r and entry.is_file() and not _pid_alive(int(r.group(1))):
+                os.unlink(entry.path)
+                removed.append(entry.name)
             continue
         index, host, pid = int(m.group(1)), m.group(2), int(m.group(3))
         mine = index % num_shards == shard_id and pid != os.getpid()

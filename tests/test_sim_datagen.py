@@ -309,3 +309,22 @@ def test_resume_after_sigkill(tmp_path):
     assert sorted(int(f.name[6:]) for f in out.glob("scene_*") if int(f.name[6:]) < 6) == list(range(6))
     assert not list(out.glob(".tmp_*")), "stale temp folders must be cleaned"
     assert all(_complete(f) for f in out.glob("scene_*"))
+
+
+def test_unsettled_scenes_are_reported_not_written(tmp_path):
+    from sim_datagen.run import run
+
+    summary = run(
+        make_cfg(tmp_path, "n_scenes=2", "min_drugs=3", "settle.max_sim_s=0.31", "settle.max_redraws=0")
+    )
+    assert summary["failed"] == [0, 1] and summary["generated"] == 0
+    assert not list(tmp_path.glob("scene_*")) and not list(tmp_path.glob(".tmp_*"))
+
+
+def test_refuses_to_mix_configs_in_one_data_set(tmp_path):
+    from sim_datagen.run import run
+
+    run(make_cfg(tmp_path, "n_scenes=1", "max_drugs=2"))
+    run(make_cfg(tmp_path, "n_scenes=2", "max_drugs=2", "preview=1"))  # run-only keys may change
+    with pytest.raises(ConfigError, match=r"^out: .*max_drugs"):
+        run(make_cfg(tmp_path, "n_scenes=2", "max_drugs=3"))
