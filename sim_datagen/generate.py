@@ -3,6 +3,14 @@ settle the pile (re-drawing scenes that do not settle or spill), render RGB / de
 masks, and derive the labels (LabelMe polygons, meta.json with completeness and analytic grasps).
 
 Scene ``index`` uses ``np.random.default_rng([seed, index])``: its content does not depend on shards or order.
+
+meta.json (the contract other packages read):
+  camera.K (3x3), camera.T_world_cam (4x4 camera-to-world, OpenCV axes x right, y down, z forward), depth in mm;
+  tray.center_world / size_m; per instance: group_id (= LabelMe group_id, 1..n), class, class_id (catalog
+  index), pose (position_m, quat_wxyz), visible_px, amodal_px (the drug rendered alone), completeness =
+  visible/amodal -- the ground truth of the paper's mask-completeness grasp score (Method, target selection) --,
+  on_top (no other drug covers it), bbox_xyxy (visible mask, [x0, y0, x1+1, y1+1]) and analytic grasps
+  (see ``sim_datagen.grasps``).
 """
 
 from __future__ import annotations
@@ -51,6 +59,9 @@ class Scene:
     instance_map: np.ndarray  # (H, W) int32, 0 = background, k = group_id
     labelme: dict
     meta: dict
+    amodal: list[np.ndarray] = field(
+        default_factory=list
+    )  # per instance (group_id k at k-1): mask rendered alone
     stats: dict = field(default_factory=dict)
 
 
@@ -280,9 +291,11 @@ class SceneGenerator:
             R = np.empty(9)
             mujoco.mju_quat2Mat(R, quat)
             R = R.reshape(3, 3)
-            covered = int((amodal[k - 1] & ~vis).sum())
+            # pixels of this drug hidden by another drug (the tray wall hiding it is not "covered")
+            covered_by = amodal[k - 1] & (inst_map > 0) & ~vis
+            covered = int(covered_by.sum())
             grasps = (
-                image_grasps(pl.spec, pos, R, self.grasp_params, K, T, vis, amodal[k - 1], depth)
+                image_grasps(pl.spec, pos, R, self.grasp_params, K, T, vis, covered_by, depth)
                 if vis_px
                 else []
             )
@@ -340,6 +353,7 @@ class SceneGenerator:
             instance_map=inst_map,
             labelme=labelme_doc(shapes, p.width, p.height, LABELME_VERSION),
             meta=meta,
+            amodal=amodal,
             stats=stats,
         )
 

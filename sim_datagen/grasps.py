@@ -115,10 +115,13 @@ def image_grasps(
     K: np.ndarray,
     T_world_cam: np.ndarray,
     visible: np.ndarray,
-    amodal: np.ndarray,
+    covered: np.ndarray,
     depth_m: np.ndarray,
 ) -> list[dict]:
-    """Image-plane grasp candidates of one instance, in the meta.json schema."""
+    """Image-plane grasp candidates of one instance, in the meta.json schema.
+
+    ``visible``: the instance's visible mask; ``covered``: its pixels hidden by other drugs; ``depth_m``: the
+    rendered scene depth (metres along the optical axis)."""
     h, w = visible.shape
     fx = K[0, 0]
     out = []
@@ -149,8 +152,7 @@ def image_grasps(
         # covered inside the grasp rectangle?
         rect = np.zeros((h, w), np.uint8)
         cv2.fillConvexPoly(rect, _jaw_polygon(c, d_px, jaw_dist_px, jaw_px), 1)
-        rect_b = rect.astype(bool) & amodal
-        on_top = bool(not (rect_b & ~visible).any())
+        on_top = bool(not (rect.astype(bool) & covered).any())
         out.append(
             {
                 "center_px": [float(c[0]), float(c[1])],

@@ -189,8 +189,12 @@ def test_label_contract(three_scenes):
                 assert mask[int(round(v)), int(round(u))] and mask[int(v), int(u)], (
                     "grasp centre off its instance"
                 )
-            if inst["on_top"]:
-                assert inst["completeness"] > 0.95
+            amodal = scene.amodal[k - 1]
+            assert inst["amodal_px"] == int(amodal.sum()) and not (mask & ~amodal).any()
+            covered = amodal & (scene.instance_map > 0) & ~mask
+            assert inst["on_top"] == (
+                inst["visible_px"] > 0 and covered.sum() <= cfg.labels.on_top_tolerance_px
+            )
 
 
 def test_labelme_loads_with_labelme(three_scenes):
