@@ -4,7 +4,8 @@
 
 Without --models it exports untrained networks of the default configs (runtime does not depend on the weights):
 the improved SRCNN in Y and RGB mode and the original SRCNN in Y mode. Prints the median and p90 of the ONNX
-session alone and of the whole RGB -> RGB SuperResolver call, with the `uptime` load before and after.
+session alone and of the whole RGB -> RGB SuperResolver call, and the process CPU time per call (all threads:
+less sensitive to other jobs on a shared machine), with the `uptime` load before and after.
 """
 
 from __future__ import annotations
@@ -42,15 +43,18 @@ def _export_defaults(out: Path) -> list[Path]:
     return paths
 
 
-def _times(fn, repeats: int) -> tuple[float, float]:
+def _times(fn, repeats: int) -> tuple[float, float, float]:
+    """Median and p90 wall ms, and the mean process CPU ms (all threads) per call."""
     for _ in range(5):
         fn()
     ts = []
+    c0 = time.process_time()
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         ts.append((time.perf_counter() - t0) * 1000)
-    return float(np.median(ts)), float(np.percentile(ts, 90))
+    cpu = (time.process_time() - c0) * 1000 / repeats
+    return float(np.median(ts)), float(np.percentile(ts, 90)), cpu
 
 
 def main() -> None:
@@ -66,7 +70,8 @@ def main() -> None:
         rgb = (np.random.default_rng(0).random((h, w, 3)) * 255).astype(np.uint8)
         print(f"load before: {subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
         print(
-            f"{'model':<22} {'ch':>3} {'out':>9} {'net med':>8} {'net p90':>8} {'frame med':>10} {'frame p90':>10}  (ms)"
+            f"{'model':<22} {'ch':>3} {'out':>9} {'net med':>8} {'net p90':>8} {'net cpu':>8} "
+            f"{'frame med':>10} {'frame p90':>10} {'frame cpu':>10}  (ms)"
         )
         for path in models:
             sr = SuperResolver(path, threads=args.threads)
@@ -75,10 +80,17 @@ def main() -> None:
             frame = _times(lambda sr=sr: sr(rgb), args.repeats)
             out = f"{w * sr.scale}x{h * sr.scale}"
             print(
-                f"{path.stem:<22} {sr.channels:>3} {out:>9} {net[0]:8.2f} {net[1]:8.2f} {frame[0]:10.2f} {frame[1]:10.2f}"
+                f"{path.stem:<22} {sr.channels:>3} {out:>9} {net[0]:8.2f} {net[1]:8.2f} {net[2]:8.2f} "
+                f"{frame[0]:10.2f} {frame[1]:10.2f} {frame[2]:10.2f}"
             )
         print(f"load after : {subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
         print(f"onnxruntime intra-op threads: {args.threads}, {args.repeats} runs after 5 warm-up runs")
+        print(
+            "cpu = process CPU time per call summed over threads: on an idle machine the wall time is about"
+        )
+        print(
+            "cpu / threads; on a shared, overloaded machine the wall time is inflated by the load, the cpu is not"
+        )
 
 
 if __name__ == "__main__":

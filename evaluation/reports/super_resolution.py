@@ -50,36 +50,34 @@ def _uptime() -> str:
         return "uptime unavailable"
 
 
-def _median_ms(fn, repeats: int, warmup: int = 3) -> float:
+def _median_ms(fn, repeats: int, warmup: int = 3) -> tuple[float, float]:
+    """Median wall ms per call, and mean process CPU ms per call (summed over threads)."""
     for _ in range(warmup):
         fn()
     times = []
+    c0 = time.process_time()
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append((time.perf_counter() - t0) * 1000)
-    return float(np.median(times))
+    return float(np.median(times)), (time.process_time() - c0) * 1000 / repeats
 
 
 def time_methods(methods: dict, lr: np.ndarray, scale: int, repeats: int) -> dict[str, dict[str, float]]:
     """Median ms per frame: the ONNX network alone, and the full RGB -> RGB call (Y/CbCr handling included)."""
     h, w = lr.shape[:2]
-    out = {
-        "bicubic": {
-            "network_ms": float("nan"),
-            "frame_ms": _median_ms(
-                lambda: cv2.resize(lr, (w * scale, h * scale), interpolation=cv2.INTER_CUBIC), repeats
-            ),
-        }
-    }
+    nan = (float("nan"), float("nan"))
+    frame = _median_ms(lambda: cv2.resize(lr, (w * scale, h * scale), interpolation=cv2.INTER_CUBIC), repeats)
+    timings = {"bicubic": (nan, frame)}
     for name, resolver in methods.items():
         c = 1 if resolver.channels == "y" else 3
         x = np.random.default_rng(0).random((1, c, h, w), dtype=np.float32)
-        out[name] = {
-            "network_ms": _median_ms(lambda r=resolver, x=x: r.run_network(x), repeats),
-            "frame_ms": _median_ms(lambda r=resolver: r(lr), repeats),
-        }
-    return out
+        network = _median_ms(lambda r=resolver, x=x: r.run_network(x), repeats)
+        timings[name] = (network, _median_ms(lambda r=resolver: r(lr), repeats))
+    return {
+        name: {"network_ms": n[0], "network_cpu_ms": n[1], "frame_ms": f[0], "frame_cpu_ms": f[1]}
+        for name, (n, f) in timings.items()
+    }
 
 
 def _busiest_crop(hr: np.ndarray, size: int) -> tuple[int, int]:
@@ -233,8 +231,8 @@ def run(cfg) -> Path:
         f"PSNR / SSIM on Y (BT.601 studio range), border crop {scale} px, skimage.metrics; mean over images.",
         "",
         f"| method | params | PSNR-Y (dB) | gain vs bicubic (dB) | SSIM-Y | network ms | frame ms ({lr_w}x{lr_h} -> "
-        f"{lr_w * scale}x{lr_h * scale}) |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        f"{lr_w * scale}x{lr_h * scale}) | frame CPU ms |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for name, s in summary.items():
         params = methods[name].card.get("parameters", "") if name in methods else 0
@@ -242,12 +240,14 @@ def run(cfg) -> Path:
         net_ms = "-" if np.isnan(t["network_ms"]) else f"{t['network_ms']:.2f}"
         lines.append(
             f"| {name} | {params} | {s['psnr']:.2f} | {s['psnr'] - base:+.2f} | {s['ssim']:.4f} | {net_ms} | "
-            f"{t['frame_ms']:.2f} |"
+            f"{t['frame_ms']:.2f} | {t['frame_cpu_ms']:.2f} |"
         )
     lines += [
         "",
         f"Runtime: onnxruntime CPU, {threads} intra-op threads, median of {rc.runtime_repeats} runs; *network* is the "
-        "ONNX session alone, *frame* is the whole RGB uint8 -> RGB uint8 call (Y extraction, chroma bicubic).",
+        "ONNX session alone, *frame* is the whole RGB uint8 -> RGB uint8 call (Y extraction, chroma bicubic); "
+        "*frame CPU* is the process CPU time per frame summed over threads (on an idle machine wall ~ CPU / threads; "
+        "on a shared machine the wall time grows with the load, the CPU time much less).",
         f"Load before timing: `{load_before}`; after: `{load_after}`.",
         "",
         "## Models",
@@ -264,22 +264,26 @@ def run(cfg) -> Path:
     if "Improved SRCNN" in summary:
         gain = summary["Improved SRCNN"]["psnr"] - base
         ms = timing["Improved SRCNN"]["frame_ms"]
+        idle = timing["Improved SRCNN"]["frame_cpu_ms"] / threads
         checks.append(
             f"- improved >= {TARGET_GAIN_DB} dB over bicubic: {gain:+.2f} dB -> "
             f"{'met' if gain >= TARGET_GAIN_DB else 'NOT met'}"
         )
         checks.append(
-            f"- improved <= {TARGET_MS} ms per frame ({threads} threads): {ms:.2f} ms -> "
-            f"{'met' if ms <= TARGET_MS else 'NOT met'}"
+            f"- improved <= {TARGET_MS} ms per frame ({threads} threads): {ms:.2f} ms wall -> "
+            f"{'met' if ms <= TARGET_MS else 'NOT met'} (CPU time / threads = {idle:.2f} ms; load `{load_before}`)"
         )
         if "Original SRCNN" in summary:
             d_psnr = summary["Improved SRCNN"]["psnr"] - summary["Original SRCNN"]["psnr"]
-            speed = timing["Original SRCNN"]["frame_ms"] / max(ms, 1e-9)
+            speed = timing["Original SRCNN"]["frame_cpu_ms"] / max(
+                timing["Improved SRCNN"]["frame_cpu_ms"], 1e-9
+            )
             checks.append(
                 f"- improved above the original SRCNN: {d_psnr:+.2f} dB -> {'met' if d_psnr > 0 else 'NOT met'}"
             )
             checks.append(
-                f"- improved faster than the original SRCNN: {speed:.2f}x -> {'met' if speed > 1 else 'NOT met'}"
+                f"- improved faster than the original SRCNN: {speed:.2f}x less CPU per frame -> "
+                f"{'met' if speed > 1 else 'NOT met'}"
             )
     lines += checks or ["- (the improved model was not given)"]
     lines += ["", f"![crops]({figure.name})", ""]
