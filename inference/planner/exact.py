@@ -109,6 +109,7 @@ class ExactOptimum:
             a = rounds * 2.399963229728653
             rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
             pts = centres[:, None, :] + steps[:, None, None] * (self._offsets @ rot.T)[None]  # (C, L², 2)
+            pts = np.clip(pts, -self.R, self.R)  # the ratio box: t1/t2 and t3/t2 within e^±R
             vals = self.objective(pts.reshape(-1, 2), evaluator).reshape(pts.shape[:2])
             n_eval += vals.size
             i = np.argmin(vals, axis=1)
@@ -146,10 +147,10 @@ class ExactOptimum:
         w /= w.sum()
         C = np.eye(2)
         n_eval = 0
-        for g in range(1, self.polish_generations + 1):
+        for g in range(1, self.polish_generations + 1):  # noqa: B007 (g is returned)
             A = np.linalg.cholesky(C + 1e-300 * np.eye(2))
             z = rng.standard_normal((lam, 2)) @ A.T
-            y = centre + sigma * z
+            y = np.clip(centre + sigma * z, -self.R, self.R)  # the same ratio box as the grid
             f = self.objective(y, evaluator)
             n_eval += lam
             order = np.argsort(f)

@@ -53,7 +53,7 @@ class ParticleSwarm:
         n_iterations: int = 100,
         bounds: tuple[float, float] = (0.05, 5.0),
         velocity_clamp: float = 0.2,
-        constraint: str = "repair",
+        constraint: str = "penalty",
         penalty_weight: float = 100.0,
         inertia: float = 0.729,
         c1: float = 1.49445,
