@@ -156,19 +156,24 @@ def draw_drops(cfg: DictConfig, rng: np.random.Generator, catalog: list[DrugSpec
 
 
 def _simulate(
-    model: mujoco.MjModel, data: mujoco.MjData, cfg: DictConfig, rng: np.random.Generator, n: int
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    cfg: DictConfig,
+    rng: np.random.Generator,
+    n: int,
+    launch: bool,
 ) -> float:
-    """Drop and settle; returns the settle time (simulated s). Raises SceneRejected."""
+    """Drop (``launch``: with the dispensing-slot velocities) and settle; returns the settle time
+    (simulated s). Raises SceneRejected."""
     st = cfg.settle
-    # a slanted dispensing slot: everything slides in with a common horizontal velocity plus spin
-    heading = rng.uniform(0, 2 * math.pi)
-    speed = rng.uniform(0, cfg.drop.max_speed_mps)
-    for k in range(n):
-        adr = model.jnt_dofadr[k]
-        data.qvel[adr : adr + 2] = speed * np.array([math.cos(heading), math.sin(heading)]) + rng.normal(
-            0, 0.05, 2
-        )
-        data.qvel[adr + 3 : adr + 6] = rng.normal(0, cfg.drop.spin_radps, 3)
+    if launch:
+        # a slanted dispensing slot: everything slides in with a common horizontal velocity plus spin
+        heading = rng.uniform(0, 2 * math.pi)
+        slide = rng.uniform(0, cfg.drop.max_speed_mps) * np.array([math.cos(heading), math.sin(heading)])
+        for k in range(n):
+            adr = model.jnt_dofadr[k]
+            data.qvel[adr : adr + 2] = slide + rng.normal(0, 0.05, 2)
+            data.qvel[adr + 3 : adr + 6] = rng.normal(0, cfg.drop.spin_radps, 3)
     check_every = max(1, int(round(st.check_every_s / model.opt.timestep)))
     need_calm = max(1, int(round(st.hold_s / st.check_every_s)))
     max_steps = int(st.max_sim_s / model.opt.timestep)
@@ -245,7 +250,7 @@ class SceneGenerator:
             ).compile()
             data = mujoco.MjData(model)
             try:
-                settle_s = _simulate(model, data, cfg, rng, len(placements))
+                settle_s = _simulate(model, data, cfg, rng, len(placements), launch=drops is None)
                 _check_in_tray(data, placements, p, float(cfg.settle.tray_tolerance_m))
             except SceneRejected:
                 if drops is not None or attempt == int(cfg.settle.max_redraws):

@@ -51,7 +51,7 @@ def three_scenes(tmp_path_factory):
 def generator(tmp_path_factory):
     from sim_datagen.generate import SceneGenerator
 
-    cfg = make_cfg(tmp_path_factory.mktemp("gen"), "drop.max_speed_mps=0", "drop.spin_radps=0")
+    cfg = make_cfg(tmp_path_factory.mktemp("gen"))
     gen = SceneGenerator(cfg)
     yield gen
     gen.close()
