@@ -262,9 +262,21 @@ class SRDataModule(L.LightningDataModule):
 
     @property
     def data_version(self) -> str:
-        counts = "/".join(str(len(self.pairs.get(s, []))) for s in ("train", "val", "test"))
-        degr = "" if self.source == "pairs" else f", degraded blur={self.blur_sigma} noise={self.noise_sigma}"
-        return f"{self.root.parent.name}/{self.root.name} ({self.source}{degr}; train/val/test {counts})"
+        """E.g. ``synth/v1 (pairs; splits train/val/test 416/119/59)``: the folder and the split sizes on disk."""
+        if self.source == "pairs":
+            sizes = []
+            for split in ("train", "val", "test"):
+                sizes.append(
+                    str(len(read_split(self.root, split)))
+                    if (self.root / "splits" / f"{split}.txt").exists()
+                    else "-"
+                )
+            detail = "pairs"
+        else:
+            images, _ = list_folder_images(self.root)
+            sizes = [str(len(v)) for v in split_folder(images, self.root, self.seed).values()]
+            detail = f"folder, degraded blur={self.blur_sigma} noise={self.noise_sigma}"
+        return f"{self.root.parent.name}/{self.root.name} ({detail}; splits train/val/test {'/'.join(sizes)})"
 
     def load_split(self, split: str) -> list[tuple[np.ndarray, np.ndarray]]:
         if not self.root.is_dir():

@@ -160,10 +160,10 @@ class SuperResolutionModule(ExportableModule):
         best = self.card_extras.get("val_psnr_y")
         if best is None or psnr > best:
             self.card_extras.update(
-                val_psnr_y=round(psnr, 3), val_psnr_y_bicubic=round(base, 3), epoch=self.current_epoch
+                val_psnr_y=round(psnr, 3), val_psnr_y_bicubic=round(base, 3), step=int(self.global_step)
             )
         dm = getattr(self.trainer, "datamodule", None)
-        if dm is not None and hasattr(dm, "data_version"):
+        if dm is not None and hasattr(dm, "data_version") and "data_version" not in self.card_extras:
             self.card_extras["data_version"] = dm.data_version
 
     def on_validation_epoch_end(self) -> None:
