@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .limits import Limits
-from .polyroots import cubic_roots, quadratic_roots
+from .polyroots import cubic_roots
 from .trajectory353 import (
     Trajectory,
     build_rhs,
@@ -99,20 +99,24 @@ class BatchEvaluator:
         da_cub = np.maximum(np.abs(2.0 * c2), np.abs(2.0 * c2 + 6.0 * c3))
         # quintic h2: extrema of p' at roots of p'' (cubic), of p'' at roots of p''' (quadratic)
         k1, k2, k3, k4, k5 = (c[:, 4 + i] for i in range(1, 6))  # (P, J)
-        s = np.zeros((P, J, 5))
-        s[..., 1] = 1.0
-        s[..., 2:] = cubic_roots(20.0 * k5, 12.0 * k4, 6.0 * k3, 2.0 * k2)
-        s = np.where((s >= 0.0) & (s <= 1.0), s, 0.0)
+        s = cubic_roots(20.0 * k5, 12.0 * k4, 6.0 * k3, 2.0 * k2)  # (P, J, 3)
+        s = np.where((s >= 0.0) & (s <= 1.0), s, 1.0)  # absent / outside -> the end s = 1, a candidate anyway
         e1, e2, e3, e4, e5 = (x[..., None] for x in (k1, 2.0 * k2, 3.0 * k3, 4.0 * k4, 5.0 * k5))
-        dv_q = np.abs(e1 + s * (e2 + s * (e3 + s * (e4 + s * e5)))).max(axis=-1)
-        r = np.zeros((P, J, 4))
-        r[..., 1] = 1.0
-        r[..., 2:] = quadratic_roots(60.0 * k5, 24.0 * k4, 6.0 * k3)
-        r = np.where((r >= 0.0) & (r <= 1.0), r, 0.0)
-        f2, f3, f4, f5 = (x[..., None] for x in (2.0 * k2, 6.0 * k3, 12.0 * k4, 20.0 * k5))
-        da_q = np.abs(f2 + r * (f3 + r * (f4 + r * f5))).max(axis=-1)
+        dv_q = np.maximum(np.abs(e1 + s * (e2 + s * (e3 + s * (e4 + s * e5)))).max(axis=-1), np.abs(k1))
+        a, b, cc = 10.0 * k5, 4.0 * k4, k3  # p''' / 6 = a s² + b s + cc, roots in the cancellation-free form
+        disc = b * b - 4.0 * a * cc
+        half = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b))
+        with np.errstate(
+            divide="ignore", invalid="ignore"
+        ):  # a or half = 0: that root runs off to ±inf / NaN
+            r1, r2 = half / a, cc / half
+        f2, f3, f4, f5 = 2.0 * k2, 6.0 * k3, 12.0 * k4, 20.0 * k5  # p'' = f2 + f3 s + f4 s² + f5 s³
+        da_q = np.maximum(np.abs(f2), np.abs(f2 + f3 + f4 + f5))
+        for r in (r1, r2):
+            r = np.where((r >= 0.0) & (r <= 1.0) & (disc >= 0.0), r, 0.0)
+            da_q = np.maximum(da_q, np.abs(f2 + r * (f3 + r * (f4 + r * f5))))
         # physical maxima relative to the limits
-        tc, t2 = t[:, [0, 2], None], t[:, 1, None]
+        tc, t2 = t[:, ::2, None], t[:, 1, None]
         v_ratio = np.maximum(
             (dv_cub / tc * self.inv_v).max(axis=(1, 2)), (dv_q / t2 * self.inv_v).max(axis=1)
         )

@@ -111,6 +111,9 @@ class ImprovedPSO(ParticleSwarm):
 
     def start(self, rng: np.random.Generator) -> None:
         self._tent = rng.uniform(0.01, 0.99, size=(self.n_particles, 3))
+        steps = np.arange(self.n_iterations) / max(self.n_iterations - 1, 1)
+        self._alpha = self.alpha_start * (self.alpha_end / self.alpha_start) ** steps  # α at n = 1..N
+        self._limit = max(1, int(round(self.perturb_fraction * self.n_particles)))
 
     def perturb(self, n, x, v, pbest, pbest_f, gbest, stall, rng) -> int:
         if not self.perturbation:
@@ -118,19 +121,18 @@ class ImprovedPSO(ParticleSwarm):
         stalled = np.flatnonzero(stall >= self.stall_iterations)
         if stalled.size == 0:
             return 0
-        limit = max(1, int(round(self.perturb_fraction * self.n_particles)))
-        chosen = stalled[np.argsort(-pbest_f[stalled], kind="stable")[:limit]]  # worst personal bests first
-        th = tent_step(self._tent[chosen], self.tent_phi)
-        bad = (th <= 1e-12) | (th >= 1.0 - 1e-12)
-        th[bad] = rng.uniform(0.01, 0.99, size=int(bad.sum()))
-        self._tent[chosen] = th
-        alpha = self.alpha_start * (self.alpha_end / self.alpha_start) ** (
-            (n - 1) / max(self.n_iterations - 1, 1)
-        )
+        if stalled.size > self._limit:  # worst personal bests first
+            stalled = stalled[np.argsort(-pbest_f[stalled], kind="stable")[: self._limit]]
+        th = tent_step(self._tent[stalled], self.tent_phi)
+        if np.any(np.abs(th - 0.5) >= 0.5 - 1e-12):  # reached the degenerate points 0 or 1: reseed
+            bad = np.abs(th - 0.5) >= 0.5 - 1e-12
+            th[bad] = rng.uniform(0.01, 0.99, size=int(bad.sum()))
+        self._tent[stalled] = th
+        alpha = self._alpha[n - 1]
         span = self.hi - self.lo
         p_hat = (gbest - self.lo) / span  # P_d normalised to [0, 1]
         psi = (1.0 - alpha) * p_hat + alpha * th  # ψ⁺
-        x[chosen] = psi * span + self.lo  # I**, the carrier transform back
-        v[chosen] = 0.0
-        stall[chosen] = 0
-        return int(chosen.size)
+        x[stalled] = psi * span + self.lo  # I**, the carrier transform back
+        v[stalled] = 0.0
+        stall[stalled] = 0
+        return int(stalled.size)
