@@ -272,7 +272,8 @@ def test_bad_config_one_line_error(tmp_path):
     with pytest.raises(ConfigError, match=r"^out: "):
         validate(make_cfg(blocker / "sub"))
     proc = subprocess.run(
-        [sys.executable, "-m", "sim_datagen", f"out={tmp_path / 'o'}", "min_drugs=5", "max_drugs=2"],
+        [sys.executable, "-m", "sim_datagen", f"out={tmp_path / 'o'}", "min_drugs=5", "max_drugs=2",
+         f"hydra.run.dir={tmp_path / 'hydra'}"],
         cwd=ROOT, capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert proc.returncode == 2
@@ -293,7 +294,8 @@ def test_resume_after_sigkill(tmp_path):
     (stale / "rgb.png").write_bytes(b"half")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "sim_datagen", f"out={out}", "n_scenes=40", "progress=false", "preview=0"],
+        [sys.executable, "-m", "sim_datagen", f"out={out}", "n_scenes=40", "progress=false", "preview=0",
+         f"hydra.run.dir={tmp_path / 'hydra'}"],
         cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
     try:
@@ -332,3 +334,39 @@ def test_refuses_to_mix_configs_in_one_data_set(tmp_path):
     run(make_cfg(tmp_path, "n_scenes=2", "max_drugs=2", "preview=1"))  # run-only keys may change
     with pytest.raises(ConfigError, match=r"^out: .*max_drugs"):
         run(make_cfg(tmp_path, "n_scenes=2", "max_drugs=3"))
+
+
+def test_joblib_multirun_fills_one_data_set(tmp_path):
+    out = tmp_path / "sharded"
+    cmd = [
+        sys.executable, "-m", "sim_datagen", "-m", f"out={out}", "n_scenes=4", "max_drugs=3", "preview=2",
+        "progress=false", "shard_id=range(0,2)", "num_shards=2", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+        f"hydra.sweep.dir={tmp_path / 'sweep'}",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert sorted(p.name for p in out.glob("scene_*")) == [f"scene_{i:06d}" for i in range(4)]
+    ids = sum(((out / "splits" / f"{n}.txt").read_text().split() for n in ("train", "val", "test")), [])
+    assert sorted(ids) == [f"scene_{i:06d}" for i in range(4)]
+    assert (out / "contact_sheet.png").is_file() and (out / "preview.rrd").is_file()
+
+
+def test_depth_noise_toggle(generator):
+    from omegaconf import OmegaConf
+
+    from sim_datagen.generate import SceneGenerator
+
+    cfg = OmegaConf.merge(generator.cfg, {"depth_noise": {"enabled": False}})
+    clean_gen = SceneGenerator(cfg)
+    try:
+        drops = [(1, (0.0, 0.0, 0.011), (1, 0, 0, 0))]
+        clean = clean_gen.generate(4, drops=drops)
+    finally:
+        clean_gen.close()
+    noisy = generator.generate(4, drops=drops)
+    T = np.array(clean.meta["camera"]["T_world_cam"])
+    top_mm = 1000 * (T[2, 3] - 0.02)  # Amo is 20 mm high, camera looks straight down (within jitter)
+    v, u = np.argwhere(clean.instance_map == 1).mean(0).round().astype(int)
+    assert abs(int(clean.depth_mm[v, u]) - top_mm) < 6
+    assert (clean.depth_mm > 0).all()
+    assert (noisy.depth_mm == 0).any() and (noisy.depth_mm != clean.depth_mm).mean() > 0.3
