@@ -222,8 +222,12 @@ def test_ablation_aggregates_seeds_and_reports_the_measured_order(tmp_path):
     assert agg["YOLOv5"]["map50"]["mean"] == pytest.approx(0.81)
     assert agg["YOLO-EASB"]["map50"]["sd"] == pytest.approx(np.std([0.90, 0.86], ddof=1))
     note = ordering_note(agg)
-    assert "does **not** match" in note  # +E-A-SPPFCSPC is last here, unlike the paper
-    assert "YOLO-EASB > YOLOv5+BiFPNC > YOLOv5 > YOLOv5+E-A-SPPFCSPC" in note
+    assert "YOLO-EASB (88.0) > YOLOv5+BiFPNC (81.0) > YOLOv5 (81.0) > YOLOv5+E-A-SPPFCSPC (71.0)" in note
+    assert "tied" in note and "YOLOv5+BiFPNC = YOLOv5" in note  # 0.81 vs 0.81: no order claimed
+    assert "YOLOv5+E-A-SPPFCSPC vs YOLOv5: -10.0 mAP50 points, more than twice" in note
+    tied = aggregate({n: [row(0, 0.0), row(1, 0.0)] for n in per_run})
+    assert "not shown" in ordering_note(tied) and "matches" not in ordering_note(tied)
+    assert "does **not** match it (YOLOv5+BiFPNC > YOLOv5+E-A-SPPFCSPC, YOLOv5 > YOLOv5+E-A-SPPFCSPC)" in note
     rc = OmegaConf.create({"seeds": [0, 1], "eval": {"split": "test", "data_root": "d", "pr_conf": 0.25}})
     md = render(agg, rc, ["experiment=seg_cpu"], 60)
     assert "| YOLO-EASB | 88.0 ± 2.8 |" in md

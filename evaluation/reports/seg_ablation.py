@@ -136,26 +136,41 @@ def aggregate(per_run: dict[str, list[dict]]) -> dict[str, dict]:
 def ordering_note(agg: dict[str, dict]) -> str:
     """What the measured means say about the paper's ordering, and whether gaps exceed the seed spread."""
     names = [n for n in PAPER_ORDER if n in agg]
-    measured = sorted(names, key=lambda n: -agg[n]["map50"]["mean"])
-    same = measured == names
+    mean = {n: agg[n]["map50"]["mean"] for n in names}
+    measured = sorted(names, key=lambda n: -mean[n])
+    ties = [(a, b) for a, b in zip(measured, measured[1:]) if abs(mean[a] - mean[b]) < 5e-4]
     lines = [
-        f"Measured order by mean mask mAP50: {' > '.join(measured)}.",
-        f"Paper's order (Table 2): {' > '.join(names)}; "
-        + ("the measured order matches it." if same else "the measured order does **not** match it."),
+        "Measured order by mean mask mAP50: "
+        + " > ".join(f"{n} ({100 * mean[n]:.1f})" for n in measured)
+        + (f"; tied (within 0.05 points): {', '.join(f'{a} = {b}' for a, b in ties)}" if ties else "")
+        + ".",
     ]
+    # the paper says a > b for a before b in PAPER_ORDER; reversed where b measured higher by more than a tie
+    reversed_pairs = [
+        (a, b) for i, a in enumerate(names) for b in names[i + 1 :] if mean[b] - mean[a] >= 5e-4
+    ]
+    paper = f"Paper's order (Table 2): {' > '.join(names)}; "
+    if reversed_pairs:
+        pairs = ", ".join(f"{b} > {a}" for a, b in reversed_pairs)
+        lines.append(paper + f"the measured order does **not** match it ({pairs}).")
+    elif ties:
+        lines.append(paper + "nothing measured contradicts it, but the ties leave it not shown.")
+    else:
+        lines.append(paper + "the measured order matches it.")
     if "YOLOv5" in agg:
-        base = agg["YOLOv5"]["map50"]
+        base = agg["YOLOv5"]
         for n in names:
             if n == "YOLOv5":
                 continue
-            m = agg[n]["map50"]
-            gap, spread = m["mean"] - base["mean"], max(m["sd"], base["sd"])
-            verdict = "larger than" if abs(gap) > 2 * spread and spread > 0 else "within ~2x"
-            if spread == 0:
-                verdict = "not comparable to (one seed, no spread for)"
-            lines.append(
-                f"{n} vs YOLOv5: {100 * gap:+.1f} mAP50 points, {verdict} the seed spread (s.d. {100 * spread:.1f})."
-            )
+            gap = mean[n] - mean["YOLOv5"]
+            spread = max(agg[n]["map50"]["sd"], base["map50"]["sd"])
+            if min(agg[n]["n"], base["n"]) < 2:
+                verdict = "one seed, so no spread to compare with"
+            elif abs(gap) > 2 * spread:
+                verdict = f"more than twice the larger seed s.d. ({100 * spread:.1f})"
+            else:
+                verdict = f"within twice the larger seed s.d. ({100 * spread:.1f}): not a measured difference"
+            lines.append(f"{n} vs YOLOv5: {100 * gap:+.1f} mAP50 points, {verdict}.")
     return "\n".join(f"- {line}" for line in lines)
 
 
