@@ -370,3 +370,13 @@ def test_depth_noise_toggle(generator):
     assert abs(int(clean.depth_mm[v, u]) - top_mm) < 6
     assert (clean.depth_mm > 0).all()
     assert (noisy.depth_mm == 0).any() and (noisy.depth_mm != clean.depth_mm).mean() > 0.3
+
+
+def test_public_api_generate_and_write(three_scenes, tmp_path):
+    from sim_datagen.generate import generate_scene, write_scene
+
+    out, cfg, _ = three_scenes
+    scene = generate_scene(cfg, 1)
+    folder = write_scene(scene, tmp_path)
+    assert folder == tmp_path / "scene_000001"
+    assert (folder / "meta.json").read_bytes() == (out / "scene_000001" / "meta.json").read_bytes()
