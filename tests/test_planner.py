@@ -37,28 +37,27 @@ def test_boundary_conditions_and_junction_continuity(problem):
     ends = []
     for a, dur in zip(segs, t):
         k = np.arange(a.shape[1])
-        pw = dur ** np.maximum(k - 0, 0)
         p1 = (a * dur**k).sum(axis=1)
         v1 = (a[:, 1:] * k[1:] * dur ** (k[1:] - 1)).sum(axis=1)
         a1 = (a[:, 2:] * k[2:] * (k[2:] - 1) * dur ** (k[2:] - 2)).sum(axis=1)
         ends.append((a[:, 0], a[:, 1], 2 * a[:, 2], p1, v1, a1))
-        del pw
-    scale = 1.0 + np.abs(q).max() / t.min() ** 2
-    tol = 1e-9 * scale
+    # 1e-9 relative to each quantity's natural scale: rad, rad / t_min, rad / t_min²
+    qs = 1.0 + np.abs(q).max()
+    tp, tv, ta = 1e-9 * qs, 1e-9 * qs / t.min(), 1e-9 * qs / t.min() ** 2
     (p0, v0, acc0, *_), (_, _, _, p3, v3, acc3) = ends[0], ends[2]
-    np.testing.assert_allclose(p0, q[0], atol=tol)
-    np.testing.assert_allclose(v0, 0, atol=tol)
-    np.testing.assert_allclose(acc0, 0, atol=tol)
-    np.testing.assert_allclose(p3, q[3], atol=tol)
-    np.testing.assert_allclose(v3, 0, atol=tol)
-    np.testing.assert_allclose(acc3, 0, atol=tol)
+    np.testing.assert_allclose(p0, q[0], rtol=0, atol=tp)
+    np.testing.assert_allclose(v0, 0, rtol=0, atol=tv)
+    np.testing.assert_allclose(acc0, 0, rtol=0, atol=ta)
+    np.testing.assert_allclose(p3, q[3], rtol=0, atol=tp)
+    np.testing.assert_allclose(v3, 0, rtol=0, atol=tv)
+    np.testing.assert_allclose(acc3, 0, rtol=0, atol=ta)
     for i, point in ((0, q[1]), (1, q[2])):  # junctions: end of segment i == start of segment i+1
         _, _, _, pe, ve, ae = ends[i]
         ps, vs, as_, *_ = ends[i + 1]
-        np.testing.assert_allclose(pe, point, atol=tol)
-        np.testing.assert_allclose(ps, point, atol=tol)
-        np.testing.assert_allclose(ve, vs, atol=tol)
-        np.testing.assert_allclose(ae, as_, atol=tol)
+        np.testing.assert_allclose(pe, point, rtol=0, atol=tp)
+        np.testing.assert_allclose(ps, point, rtol=0, atol=tp)
+        np.testing.assert_allclose(ve, vs, rtol=0, atol=tv)
+        np.testing.assert_allclose(ae, as_, rtol=0, atol=ta)
 
 
 @SETTINGS

@@ -81,6 +81,7 @@ def particle_evolution(histories: dict, t_opt: np.ndarray, path: Path) -> Path:
             ax.set_ylabel("segment time [s]")
             ax.grid(alpha=0.3)
     fig.suptitle("Particle position evolution of the segment times (fixed problem, seed 0)")
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
     return _save(fig, path)
 
 
@@ -111,4 +112,5 @@ def joint_profiles(before, after, limits, path: Path, rate_hz: float = 500.0) ->
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("3-5-3 trajectory before (default durations) and after IPSO planning; dashed: limits")
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
     return _save(fig, path)
