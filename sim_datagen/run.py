@@ -152,7 +152,7 @@ def run(cfg: DictConfig) -> dict:
     wall = time.perf_counter() - t0
     with dataset_lock(root):
         counts = write_splits_and_catalog(root, int(cfg.seed), tuple(cfg.split_ratios), catalog)
-        preview_paths = _maybe_preview(cfg, root, catalog)
+        preview_paths = _maybe_preview(cfg, root, catalog, fresh=[i for i in todo if i not in failed])
     summary = {
         "out": str(root),
         "shard_id": shard,
@@ -169,10 +169,14 @@ def run(cfg: DictConfig) -> dict:
     return summary
 
 
-def _maybe_preview(cfg: DictConfig, root: Path, catalog) -> list[str]:
-    """Contact sheet + rerun recording of the first ``preview`` scenes, once they all exist."""
+def _maybe_preview(cfg: DictConfig, root: Path, catalog, fresh: list[int]) -> list[str]:
+    """Contact sheet + rerun recording of the first ``preview`` scenes, once they all exist; rewritten only
+    when missing or when this run wrote one of those scenes."""
     n = min(int(cfg.preview), int(cfg.n_scenes))
     if n == 0 or not all(i in finished_indices(root) for i in range(n)):
+        return []
+    have = (root / "contact_sheet.png").is_file() and (root / "preview.rrd").is_file()
+    if have and not any(i < n for i in fresh):
         return []
     from sim_datagen.preview import write_previews
 
