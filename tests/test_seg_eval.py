@@ -172,6 +172,7 @@ def test_report_runs_end_to_end_from_a_checkpoint(tmp_path):
                 f"report_dir={tmp_path / 'report'}",
                 f"report.data_root={data}",
                 "report.overlays=2",
+                "report.max_det=100",
             ],
         )
     md = run(cfg)

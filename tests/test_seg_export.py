@@ -102,12 +102,12 @@ def test_onnxruntime_matches_torch(exported, kind):
 def test_segmenter_reproduces_the_torch_path(exported):
     model, onnx_path = exported
     rgb = drawn_scene(seed=2)
-    seg = Segmenter.from_card(onnx_path, conf=0.001, iou=0.6, threads=1)
+    seg = Segmenter.from_card(onnx_path, conf=0.001, iou=0.6, max_det=60, threads=1)
     dets = seg(rgb)
     img, ratio, pad = letterbox(rgb, INPUT_HW)
     x = np.ascontiguousarray(img.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
     pred, proto = _torch(model, x)
-    ref = non_max_suppression(pred, 0.001, 0.6, 300)[0]
+    ref = non_max_suppression(pred, 0.001, 0.6, 60)[0]
     assert len(dets) == len(ref) > 0
     ref_boxes = scale_boxes(ref[:, :4], ratio, pad, rgb.shape[:2])
     ref_masks = assemble_masks(proto[0], ref[:, 6:], ref[:, :4], INPUT_HW, rgb.shape[:2], ratio, pad)
