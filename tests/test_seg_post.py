@@ -115,3 +115,17 @@ def test_draw_detections_tints_mask_pixels_only():
         rgb, np.array([[20, 20, 50, 40.0]]), np.array([0.9]), np.array([1]), mask, ["a", "b"]
     )
     assert out.shape == rgb.shape and (out[30, 35] != 100).any() and (out[55, 75] == 100).all()
+
+
+def test_segmenter_names_a_missing_or_bad_model_card(tmp_path):
+    from datasets.errors import DataError
+    from inference.segmenter import Segmenter
+
+    with pytest.raises(DataError, match=r"model card .*x\.json not found; export the model"):
+        Segmenter.from_card(tmp_path / "x.onnx")
+    (tmp_path / "y.json").write_text("{not json")
+    with pytest.raises(DataError, match=r"y\.json is not valid JSON"):
+        Segmenter.from_card(tmp_path / "y.json")
+    (tmp_path / "z.json").write_text('{"classes": []}')
+    with pytest.raises(DataError, match="'classes' must be the list of class names"):
+        Segmenter.from_card(tmp_path / "z.json")
