@@ -55,7 +55,7 @@ def bench(n: int, overrides: list[str]) -> dict:
     gen.generate(10_000)  # warm-up (GL context, first compile), not timed
     t_gen = t_write = 0.0
     redraws = 0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for i in range(n):
         a = time.perf_counter()
         scene = gen.generate(i)
@@ -64,10 +64,11 @@ def bench(n: int, overrides: list[str]) -> dict:
         t_write += time.perf_counter() - b
         t_gen += b - a
         redraws += scene.stats["redraws"]
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     gen.close()
     return {
         "out": str(out), "n": n, "wall_s": round(wall, 2), "scenes_per_s": round(n / wall, 3),
+        "cpu_s_per_scene": round(cpu / n, 3),  # all threads of this process (llvmpipe renders multi-threaded)
         "generate_ms": round(1000 * t_gen / n, 1), "write_ms": round(1000 * t_write / n, 1), "redraws": redraws,
         **dataset_stats(out),
     }  # fmt: skip
@@ -89,7 +90,8 @@ def main() -> None:
     result["cpus"] = os.cpu_count()
     print(json.dumps(result, indent=1))
     print(
-        f"datagen: {result['scenes_per_s']} scenes/s (1 process, default config), load {result['uptime_load_1_5_15']}"
+        f"datagen: {result['scenes_per_s']} scenes/s (1 process, default config), "
+        f"{result['cpu_s_per_scene']} CPU s/scene, load {result['uptime_load_1_5_15']}"
     )
 
 
