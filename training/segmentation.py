@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
+from lightning.pytorch.callbacks import Timer
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from datasets.coco import CATEGORY_OFFSET, predictions_to_coco
@@ -136,12 +137,21 @@ class SegmentationModule(ExportableModule):
             g["initial_lr"] = o["lr0"]
         return opt
 
+    def progress(self, epoch: int) -> float:
+        """Fraction of the run done: epoch / max_epochs, or, when ``trainer.max_time`` is set and further along,
+        the fraction of that time budget spent (so a time-capped CPU run still anneals to lrf)."""
+        p = epoch / max(int(self.trainer.max_epochs or 1), 1)
+        timer = next((c for c in self.trainer.callbacks if isinstance(c, Timer)), None)
+        if timer is not None and timer._duration:
+            p = max(p, timer.time_elapsed("train") / timer._duration)
+        return min(p, 1.0)
+
     def lr_factor(self, epoch: int) -> float:
-        """YOLOv5 lf(epoch): cosine 1 -> lrf over max_epochs, or linear."""
-        o, epochs = self.optim_cfg, max(int(self.trainer.max_epochs or 1), 1)
+        """YOLOv5 lf: cosine 1 -> lrf over the run (``progress``), or linear."""
+        o, x = self.optim_cfg, self.progress(epoch)
         if o["schedule"] == "linear":
-            return (1 - epoch / epochs) * (1.0 - o["lrf"]) + o["lrf"]
-        return ((1 - math.cos(epoch * math.pi / epochs)) / 2) * (o["lrf"] - 1) + 1
+            return (1 - x) * (1.0 - o["lrf"]) + o["lrf"]
+        return ((1 - math.cos(x * math.pi)) / 2) * (o["lrf"] - 1) + 1
 
     def _schedule(self, opt, ni: int, nb: int, epoch: int) -> int:
         """Set lr and momentum for iteration ni; return the gradient accumulation count."""
