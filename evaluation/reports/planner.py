@@ -402,9 +402,9 @@ def _markdown(cfg, rows, s, figs, rejected, cell, load0, load1, elapsed, seeds) 
         + (
             "This agrees with the direction of the claim (IPSO converges faster)."
             if agrees
-            else "This does **not** agree with the claim: on this problem the improved PSO converges no faster than "
-            "the standard PSO (its high early inertia 0.86 and small early social factor c2 = 0.3 keep the swarm "
-            "exploring longer by design)."
+            else "This does **not** agree with the claim: on these problems the improved PSO converges no faster "
+            "than the standard PSO. Its high early inertia (0.86) and small early social factor (c2 = 0.3) keep the "
+            "swarm exploring longer by design; the ablation below shows which parts cost and which help."
         )
         + "\n"
     )
