@@ -55,10 +55,18 @@ class SegmentationModule(ExportableModule):
         monitor_mode: str = "max",
     ):
         super().__init__()
-        self.save_hyperparameters()
-        self.automatic_optimization = False
         if isinstance(classes, ListConfig):
             classes = OmegaConf.to_container(classes, resolve=True)
+        # plain containers only, so checkpoints load with torch.load(weights_only=True) (ckpt_path= resume)
+        self.save_hyperparameters(
+            {
+                "net": _plain(net), "loss": _plain(loss), "optim": _plain(optim), "ema": _plain(ema),
+                "val": _plain(val), "classes": classes, "imgsz": int(imgsz),
+                "export_size": [int(x) for x in export_size], "export_name": str(export_name),
+                "log_samples": int(log_samples), "monitor": str(monitor), "monitor_mode": str(monitor_mode),
+            }
+        )  # fmt: skip
+        self.automatic_optimization = False
         self.class_names = resolve_classes(classes)
         self.net_cfg = _plain(net)
         self.net = YoloSeg(nc=len(self.class_names), **self.net_cfg)
