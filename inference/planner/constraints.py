@@ -100,15 +100,17 @@ class BatchEvaluator:
         # quintic h2: extrema of p' at roots of p'' (cubic), of p'' at roots of p''' (quadratic)
         k1, k2, k3, k4, k5 = (c[:, 4 + i] for i in range(1, 6))  # (P, J)
         s = cubic_roots(20.0 * k5, 12.0 * k4, 6.0 * k3, 2.0 * k2)  # (P, J, 3)
-        s = np.where((s >= 0.0) & (s <= 1.0), s, 1.0)  # absent / outside -> the end s = 1, a candidate anyway
+        s = np.where((s >= 0.0) & (s <= 1.0), s, 0.0)  # absent / outside -> the end s = 0, a candidate anyway
         e1, e2, e3, e4, e5 = (x[..., None] for x in (k1, 2.0 * k2, 3.0 * k3, 4.0 * k4, 5.0 * k5))
-        dv_q = np.maximum(np.abs(e1 + s * (e2 + s * (e3 + s * (e4 + s * e5)))).max(axis=-1), np.abs(k1))
+        dv_q = np.abs(e1 + s * (e2 + s * (e3 + s * (e4 + s * e5)))).max(axis=-1)
+        dv_q = np.maximum(
+            np.maximum(dv_q, np.abs(k1)), np.abs(k1 + 2.0 * k2 + 3.0 * k3 + 4.0 * k4 + 5.0 * k5)
+        )
         a, b, cc = 10.0 * k5, 4.0 * k4, k3  # p''' / 6 = a s² + b s + cc, roots in the cancellation-free form
         disc = b * b - 4.0 * a * cc
         half = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b))
-        with np.errstate(
-            divide="ignore", invalid="ignore"
-        ):  # a or half = 0: that root runs off to ±inf / NaN
+        # a or half = 0: that root runs off to ±inf / NaN and fails the [0, 1] test below
+        with np.errstate(divide="ignore", invalid="ignore"):
             r1, r2 = half / a, cc / half
         f2, f3, f4, f5 = 2.0 * k2, 6.0 * k3, 12.0 * k4, 20.0 * k5  # p'' = f2 + f3 s + f4 s² + f5 s³
         da_q = np.maximum(np.abs(f2), np.abs(f2 + f3 + f4 + f5))
