@@ -92,6 +92,19 @@ def main() -> None:
             f"{name}: swarm bookkeeping min {min(runs) * 1e3:.2f} ms/plan; uncontended estimate "
             f"(bookkeeping + 101 x evaluator min) {est:.1f} ms/plan  {load()}"
         )
+    for name in ("exact", "exact (no polish)"):  # the exact search's work, for the timing below
+
+        class Count:
+            def __init__(self):
+                self.calls, self.points = 0, 0
+
+            def __call__(self, x):
+                self.calls, self.points = self.calls + 1, self.points + len(x)
+                return ev(x)
+
+        counter = Count()
+        planners[name].optimiser.optimise(counter)
+        print(f"{name}: {counter.calls} batched evaluator calls, {counter.points} duration triples per plan")
     for name, planner in planners.items():
         planner.plan(q)  # warm-up
         walls = time_plans(planner, q, args.repeats)
