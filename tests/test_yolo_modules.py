@@ -188,7 +188,7 @@ def test_loss_assignment_and_gradients():
     masks[1, 17:22, 8:12] = 1
     raw, proto = m(x)
     tcls, tbox, indices, anch, tidx, _ = crit.build_targets(raw, targets)
-    for i, (b, a, gj, gi) in enumerate(indices):
+    for i, (b, _a, _gj, _gi) in enumerate(indices):
         if len(b):  # anchor ratio rule: max(r, 1/r) < 4 for every match
             wh = tbox[i][:, 2:]
             r = wh / anch[i]
