@@ -7,6 +7,10 @@ backward, SGD step (every batch here), EMA update.
 Without ``--data`` the batches are synthetic (random image, 8 box-shaped instances per image) so the figure is
 the network + loss cost; with ``--data`` a SegDataModule (mosaic + affine + colour) feeds the loop and the
 figure includes data loading. Prints img/s per variant with the ``uptime`` load average.
+
+OMP_WAIT_POLICY defaults to PASSIVE here (set before torch is imported): on this shared 2-core machine the
+default spin-waiting of torch's OpenMP threads made a 2-thread step ~10x slower under load (measured
+09:30 UTC, load ~7: 20 s vs 2 s per batch of 8). Run with OMP_WAIT_POLICY=ACTIVE to compare.
 """
 
 from __future__ import annotations
@@ -17,7 +21,9 @@ import sys
 import time
 from pathlib import Path
 
-import torch
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import torch  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -91,7 +97,7 @@ def bench(variant: str, args) -> float:
     load = os.getloadavg()
     print(
         f"{variant:<15} {args.scale}  {n_params:5.2f} M params  imgsz {args.imgsz}  batch {args.batch}  "
-        f"threads {torch.get_num_threads()}: {ips:6.2f} img/s  (median step {sorted(times)[len(times) // 2]:.3f} s; "
+        f"threads {torch.get_num_threads()} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}: {ips:6.2f} img/s  (median step {sorted(times)[len(times) // 2]:.3f} s; "
         f"load {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})",
         flush=True,
     )
