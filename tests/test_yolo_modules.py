@@ -111,7 +111,7 @@ def test_bifpnc_fusion_shapes_gradients_and_weights():
         node(xs).mean().backward()
         opt.step()
         w = node.normalised_weights()
-        assert (w >= 0).all() and float(w.sum()) <= 1.0 + 1e-6
+        assert (w >= 0).all() and float(w.detach().sum()) <= 1.0 + 1e-6
 
 
 def test_bifpnc_eq4_weighted_sum():
