@@ -232,7 +232,7 @@ class BiFPNCFusion(nn.Module):
     def forward(self, xs: list[torch.Tensor]) -> torch.Tensor:
         xs = [p(x) for p, x in zip(self.proj, xs)]
         w = self.normalised_weights()
-        y = self.act(sum(wi * xi for wi, xi in zip(w, xs)))
+        y = self.act(sum(w[i] * x for i, x in enumerate(xs)))
         return self.conv(torch.cat((xs[0], y), 1))
 
 
