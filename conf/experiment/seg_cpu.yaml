@@ -13,6 +13,10 @@ data:
 model:
   net:
     scale: n
+  optim:
+    nbs: 16                # nominal batch 16 (accumulate 2) instead of 64: 4x more SGD steps in the CPU budget;
+                           # at 64 a 70-min run makes only ~300 optimizer steps (measured: mask mAP50 0.0 after
+                           # 3 epochs / 48 steps). Weight decay is rescaled by YOLOv5's bs*accumulate/nbs rule.
   val:
     max_det: 100           # COCO's own maxDets; keeps per-epoch validation cheap on 2 cores (YOLOv5 uses 300)
 trainer:
