@@ -13,6 +13,8 @@ from omegaconf import DictConfig
 @hydra.main(version_base="1.3", config_path="../conf", config_name="eval")
 def main(cfg: DictConfig) -> None:
     from datasets.errors import ConfigError, DataError
+    from inference.kinematics import IKError
+    from inference.planner.planner import PlanningError
 
     if cfg.get("torch_threads"):
         import torch
@@ -21,7 +23,7 @@ def main(cfg: DictConfig) -> None:
     module = importlib.import_module(f"evaluation.reports.{cfg.report.module}")
     try:
         path = module.run(cfg)
-    except (DataError, ConfigError, FileNotFoundError) as err:
+    except (DataError, ConfigError, FileNotFoundError, PlanningError, IKError) as err:
         if os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise
         print(f"error: {err}", file=sys.stderr)
