@@ -8,8 +8,13 @@ from hypothesis import strategies as st
 from datasets.errors import ConfigError
 from inference.planner.constraints import BatchEvaluator, check
 from inference.planner.limits import Limits
-from inference.planner.polyroots import cubic_roots, max_abs_on_unit, range_on_unit
-from inference.planner.trajectory353 import Trajectory, build_system
+from inference.planner.polyroots import cubic_roots, max_abs_on_unit, range_on_unit, unit_cubic_candidates
+from inference.planner.trajectory353 import (
+    Trajectory,
+    build_system,
+    closed_form_coefficients,
+    solve_coefficients,
+)
 
 SETTINGS = settings(max_examples=25, deadline=None, derandomize=True)
 
@@ -92,6 +97,29 @@ def test_scaling_a_feasible_plan_keeps_it_feasible(problem, k):
     np.testing.assert_allclose(report.max_velocity, vmax / k, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(report.max_acceleration, amax / k**2, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(slow.sample([slow.duration])[0][0], q[3], atol=1e-9)
+
+
+@SETTINGS
+@given(problems())
+def test_closed_form_coefficients_solve_the_14x14_system(problem):
+    q, t = problem
+    closed, solved = closed_form_coefficients(t[None], q), solve_coefficients(t[None], q)
+    np.testing.assert_allclose(closed, solved, rtol=0, atol=1e-9 * (1 + np.abs(solved).max()))
+
+
+@SETTINGS
+@given(st.lists(st.floats(-10.0, 10.0), min_size=4, max_size=4), st.floats(0.0, 1.0))
+def test_unit_cubic_candidates_contain_every_root_in_the_unit_interval(c, root):
+    """A cubic with a planted root in [0, 1] (also nearly quadratic: c3 spans 1e-9 .. 10)."""
+    c3, c2, c1, _ = c
+    for lead in (c3, 1e-9 * np.sign(c3 or 1.0), 1e-5):
+        c0 = -(lead * root**3 + c2 * root**2 + c1 * root)
+        cand = unit_cubic_candidates(*(np.array([x]) for x in (lead, c2, c1, c0)))[:, 0]
+        assert np.all((cand >= 0) & (cand <= 1))
+        # the planted root, up to the conditioning of a (near-)double root
+        p = lambda s, lead=lead, c0=c0: ((lead * s + c2) * s + c1) * s + c0  # noqa: E731
+        near = cand[np.argmin(np.abs(cand - root))]
+        assert abs(near - root) <= 1e-7 or abs(p(near)) <= 1e-12 * (abs(lead) + abs(c2) + abs(c1) + 1)
 
 
 def test_known_answer_rest_to_rest_quintic():

@@ -22,19 +22,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .limits import Limits
-from .polyroots import cubic_roots
+from .polyroots import unit_cubic_candidates
 from .trajectory353 import (
+    _BERNSTEIN,
     Trajectory,
     build_rhs,
-    position_hull,
+    closed_form_coefficients,
     position_range,
+    quintic_weights,
     shape_extrema,
-    solve_normalised,
-    unpack,
 )
 
 RTOL = 1e-9  # a limit counts as met when max <= limit · (1 + RTOL)
-_CUBIC_ROWS = np.array([0, 1, 2, 3, 10, 11, 12, 13])  # unknowns of h1 and h3
 _SAMPLE_POWERS = np.linspace(0.0, 1.0, 16)[None, :] ** np.arange(6)[:, None]  # (6, 16)
 
 
@@ -70,83 +69,92 @@ class TcpSpeed:
 class BatchEvaluator:
     """Minimal feasible scale k(t) for many duration triples at once: the optimisers' fitness.
 
-    One batched 14 × 14 solve per call, then the exact |v| and |a| maxima from derivative roots.
+    The 14 × 14 system has a closed-form solution (``trajectory353.closed_form_coefficients``): the
+    cubics are fixed by the waypoints alone, and the quintic's coefficients are linear in the features
+    (1, r1, r1², r3, r3²) with r1 = t2 / t1, r3 = t2 / t3. So one small matmul per call gives, for all
+    particles and joints, the quintic's derivative and Bernstein coefficients at once.
+
+    The maxima stay exact. The cubic h1 = θ0 + d1 s³ has max |v| = 3|d1| / t1 and max |a| = 6|d1| / t1²
+    (at the junction), likewise h3, and these are also the quintic's end values; the quintic's interior
+    extrema lie at the roots of its second derivative (a cubic, closed form) for |v| and of its third
+    (a quadratic) for |a|.
     """
 
     def __init__(self, waypoints, limits: Limits, tcp: TcpSpeed | None = None):
         self.limits = limits
-        self.waypoints = limits.check_waypoints(waypoints)
+        self.waypoints = q = limits.check_waypoints(waypoints)
         self.rhs = build_rhs(self.waypoints)  # (14, J)
         self.inv_v = 1.0 / limits.velocity
         self.inv_a = 1.0 / limits.acceleration
         self.tcp = tcp
         self.n_evaluations = 0
+        d1, d3 = np.abs(q[1] - q[0]), np.abs(q[3] - q[2])
+        self._v_ends = (3.0 * d1 * self.inv_v).max(), (3.0 * d3 * self.inv_v).max()  # × 1/t1, 1/t3
+        self._a_ends = (6.0 * d1 * self.inv_a).max(), (6.0 * d3 * self.inv_a).max()  # × 1/t1², 1/t3²
+        W = quintic_weights(q)  # (5 features, 6 coefficients k0..k5, J)
+        n = np.arange(1, 6, dtype=float)[None, :, None]
+        dv = W[:, 1:] * n  # velocity in s: e1 + e2 s + e3 s² + e4 s³ + e5 s⁴
+        da = dv[:, 1:] * n[:, :4]  # acceleration: f2 + f3 s + f4 s² + f5 s³
+        jerk = da[:, 1:] * n[:, :3]  # jerk: g0 + g1 s + g2 s²
+        bern = np.einsum("fkj,ik->fij", W, _BERNSTEIN)  # (5, 6, J), θ1 added per call
+        self._weights = np.ascontiguousarray(np.concatenate([dv, da, jerk, bern], axis=1).reshape(5, -1))
+        self._theta1 = q[1]
+        self._J = q.shape[1]
 
     def __call__(self, durations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """durations (P, 3) -> (scale k (P,), position_ok (P,) bool). Feasible iff k <= 1 and position_ok."""
         t = np.asarray(durations, dtype=float)
-        self.n_evaluations += t.shape[0]
-        c = solve_normalised(t, self.rhs)  # (P, 14, J)
-        P, _, J = c.shape
-        # cubic segments h1, h3: p' quadratic (vertex at s = -c2 / 3c3), p'' linear (extrema at the ends)
-        cub = c[:, _CUBIC_ROWS].reshape(P, 2, 4, J)
-        c1, c2, c3 = cub[:, :, 1], cub[:, :, 2], cub[:, :, 3]  # (P, 2, J)
-        vertex = np.minimum(np.maximum(-c2 / np.where(c3 == 0, np.inf, 3.0 * c3), 0.0), 1.0)
-        dv_cub = np.maximum(
-            np.maximum(np.abs(c1), np.abs(c1 + 2.0 * c2 + 3.0 * c3)),
-            np.abs(c1 + vertex * (2.0 * c2 + 3.0 * c3 * vertex)),
-        )
-        da_cub = np.maximum(np.abs(2.0 * c2), np.abs(2.0 * c2 + 6.0 * c3))
-        # quintic h2: extrema of p' at roots of p'' (cubic), of p'' at roots of p''' (quadratic)
-        k1, k2, k3, k4, k5 = (c[:, 4 + i] for i in range(1, 6))  # (P, J)
-        s = cubic_roots(20.0 * k5, 12.0 * k4, 6.0 * k3, 2.0 * k2)  # (P, J, 3)
-        s = np.where((s >= 0.0) & (s <= 1.0), s, 0.0)  # absent / outside -> the end s = 0, a candidate anyway
-        e1, e2, e3, e4, e5 = (x[..., None] for x in (k1, 2.0 * k2, 3.0 * k3, 4.0 * k4, 5.0 * k5))
-        dv_q = np.abs(e1 + s * (e2 + s * (e3 + s * (e4 + s * e5)))).max(axis=-1)
-        dv_q = np.maximum(
-            np.maximum(dv_q, np.abs(k1)), np.abs(k1 + 2.0 * k2 + 3.0 * k3 + 4.0 * k4 + 5.0 * k5)
-        )
-        a, b, cc = 10.0 * k5, 4.0 * k4, k3  # p''' / 6 = a s² + b s + cc, roots in the cancellation-free form
-        disc = b * b - 4.0 * a * cc
-        half = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b))
-        # a or half = 0: that root runs off to ±inf / NaN and fails the [0, 1] test below
+        P, J = t.shape[0], self._J
+        self.n_evaluations += P
+        inv = 1.0 / t  # (P, 3)
+        feats = np.empty((P, 5))
+        feats[:, 0] = 1.0
+        np.multiply(t[:, 1], inv[:, 0], out=feats[:, 1])  # r1
+        np.multiply(t[:, 1], inv[:, 2], out=feats[:, 3])  # r3
+        np.multiply(feats[:, 1], feats[:, 1], out=feats[:, 2])
+        np.multiply(feats[:, 3], feats[:, 3], out=feats[:, 4])
+        co = (feats @ self._weights).reshape(P, 18, J).transpose(1, 0, 2)  # (18, P, J)
+        e1, e2, e3, e4, e5, f2, f3, f4, f5, g0, g1, g2 = co[:12]
+        # quintic |v|: the velocity at the acceleration's roots (a superset of them, all inside [0, 1])
+        s = unit_cubic_candidates(f5, f4, f3, f2)  # (4, P, J)
+        vq = np.abs(e1 + s * (e2 + s * (e3 + s * (e4 + s * e5)))).max(axis=0)
+        # quintic |a|: the acceleration at the jerk's roots (cancellation-free quadratic formula)
         with np.errstate(divide="ignore", invalid="ignore"):
-            r1, r2 = half / a, cc / half
-        f2, f3, f4, f5 = 2.0 * k2, 6.0 * k3, 12.0 * k4, 20.0 * k5  # p'' = f2 + f3 s + f4 s² + f5 s³
-        da_q = np.maximum(np.abs(f2), np.abs(f2 + f3 + f4 + f5))
-        for r in (r1, r2):
-            r = np.where((r >= 0.0) & (r <= 1.0) & (disc >= 0.0), r, 0.0)
-            da_q = np.maximum(da_q, np.abs(f2 + r * (f3 + r * (f4 + r * f5))))
-        # physical maxima relative to the limits
-        tc, t2 = t[:, ::2, None], t[:, 1, None]
+            half = -0.5 * (g1 + np.copysign(np.sqrt(g1 * g1 - 4.0 * g2 * g0), g1))
+            r = np.stack([half / g2, g0 / half])  # NaN / inf where absent: clipped into [0, 1] below
+        np.fmin(np.fmax(r, 0.0, out=r), 1.0, out=r)
+        aq = np.abs(f2 + r * (f3 + r * (f4 + r * f5))).max(axis=0)
+        inv2 = inv * inv
         v_ratio = np.maximum(
-            (dv_cub / tc * self.inv_v).max(axis=(1, 2)), (dv_q / t2 * self.inv_v).max(axis=1)
+            np.maximum(self._v_ends[0] * inv[:, 0], self._v_ends[1] * inv[:, 2]),
+            (vq * self.inv_v).max(axis=1) * inv[:, 1],
         )
         a_ratio = np.maximum(
-            (da_cub / (tc * tc) * self.inv_a).max(axis=(1, 2)), (da_q / (t2 * t2) * self.inv_a).max(axis=1)
+            np.maximum(self._a_ends[0] * inv2[:, 0], self._a_ends[1] * inv2[:, 2]),
+            (aq * self.inv_a).max(axis=1) * inv2[:, 1],
         )
         scale = np.maximum(v_ratio, np.sqrt(a_ratio))
+        bern = co[12:] + self._theta1  # (6, P, J) Bernstein coefficients of the quintic
+        ok = ((bern >= self.limits.position_min) & (bern <= self.limits.position_max)).all(axis=(0, 2))
+        if not ok.all():  # the hull is only sufficient: decide the rest exactly
+            doubtful = np.flatnonzero(~ok)
+            ok[doubtful] = self._position_ok(closed_form_coefficients(t[doubtful], self.waypoints))
         if self.tcp is not None:
-            scale = np.maximum(scale, self.tcp.ratio(unpack(c), t, self.tcp.search_samples))
-        return scale, self._position_ok(c)
+            c = closed_form_coefficients(t, self.waypoints)
+            scale = np.maximum(scale, self.tcp.ratio(c, t, self.tcp.search_samples))
+        return scale, ok
 
     def _position_ok(self, c: np.ndarray) -> np.ndarray:
-        quintic = np.swapaxes(c[:, 4:10], 1, 2)  # (P, J, 6)
-        lo, hi = position_hull(quintic)
-        inside = (lo >= self.limits.position_min) & (hi <= self.limits.position_max)
-        ok = inside.all(axis=1)
-        if not ok.all():  # the hull is only sufficient: a sampled overshoot is a certain violation,
-            doubtful = np.flatnonzero(~ok)  # the rest is decided exactly
-            samples = quintic[doubtful] @ _SAMPLE_POWERS  # (n, J, 16)
-            certain = (
-                (samples < self.limits.position_min[:, None]) | (samples > self.limits.position_max[:, None])
-            ).any(axis=(1, 2))
-            doubtful = doubtful[~certain]
-            if doubtful.size:
-                lo, hi = position_range(quintic[doubtful])
-                ok[doubtful] = ((lo >= self.limits.position_min) & (hi <= self.limits.position_max)).all(
-                    axis=1
-                )
+        """Exact position check of coefficients (n, 3, J, 6): a sampled overshoot is a certain violation,
+        the rest is decided from the roots of the velocity (only the quintic can overshoot)."""
+        quintic = c[:, 1]  # (n, J, 6)
+        samples = quintic @ _SAMPLE_POWERS  # (n, J, 16)
+        lo_lim, hi_lim = self.limits.position_min[:, None], self.limits.position_max[:, None]
+        ok = ~((samples < lo_lim) | (samples > hi_lim)).any(axis=(1, 2))
+        doubtful = np.flatnonzero(ok)
+        if doubtful.size:
+            lo, hi = position_range(quintic[doubtful])
+            ok[doubtful] = ((lo >= self.limits.position_min) & (hi <= self.limits.position_max)).all(axis=1)
         return ok
 
 

@@ -131,3 +131,46 @@ def range_on_unit(coeffs: np.ndarray, bisection_steps: int = 60) -> tuple[np.nda
     roots = np.where(has_root, 0.5 * (lo + hi), 0.0)
     values = horner(c, np.concatenate([knots[..., [0, -1]], roots], axis=-1))
     return values.min(axis=-1), values.max(axis=-1)
+
+
+def unit_cubic_candidates(c3, c2, c1, c0, near_quadratic: float = 1e-4) -> np.ndarray:
+    """Points of [0, 1] that include every real root of c3 s³ + c2 s² + c1 s + c0 inside it -> (4, ...).
+
+    The lean form of ``cubic_roots`` for the optimisers' hot path: both closed forms (Cardano's one
+    real root and the three trigonometric ones) are computed for every element without selecting,
+    and each is clipped into [0, 1] (NaN -> 0). The entries that are not roots are still points of
+    [0, 1], so a maximum over them can only miss nothing: a superset of the critical points is all
+    the extremum search needs. Where |c3| <= near_quadratic · sum|c| the closed form would lose
+    precision to cancellation, so those elements take ``cubic_roots`` (quadratic seeds + Newton).
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        inv = 1.0 / c3
+        A3 = c2 * inv * (1.0 / 3.0)
+        B, C = c1 * inv, c0 * inv
+        p3 = B * (1.0 / 3.0) - A3 * A3  # p / 3 of the depressed cubic y³ + p y + q
+        hq = A3 * (A3 * A3 - 0.5 * B) + 0.5 * C  # q / 2
+        disc = hq * hq + p3 * p3 * p3
+        out = np.empty((4,) + np.shape(c0))
+        u = np.cbrt(np.abs(hq) + np.sqrt(disc))  # NaN where three real roots: handled by the clip
+        np.copysign(u, -hq, out=u)
+        out[0] = u - p3 / u - A3
+        P3 = -p3
+        sq = np.sqrt(P3)
+        m = 2.0 * sq
+        cos3 = np.fmin(np.fmax(-hq / (P3 * sq), -1.0), 1.0)
+        theta = np.arccos(cos3) * (1.0 / 3.0)
+        c, s = np.cos(theta), np.sin(theta)
+        mc, ms = m * c, m * s * (0.5 * np.sqrt(3.0))
+        out[1] = mc - A3
+        out[2] = -0.5 * mc + ms - A3  # m cos(θ − 2π/3)
+        out[3] = -0.5 * mc - ms - A3  # m cos(θ + 2π/3)
+    np.fmax(out, 0.0, out=out)
+    np.fmin(out, 1.0, out=out)
+    flat = np.abs(c3) <= near_quadratic * (np.abs(c2) + np.abs(c1) + np.abs(c0))
+    if flat.any():
+        with np.errstate(all="ignore"):
+            seed = cubic_roots(c3[flat], c2[flat], c1[flat], c0[flat], near_quadratic=np.inf)
+        seed = np.fmin(np.fmax(np.moveaxis(seed, -1, 0), 0.0), 1.0)
+        out[:3, flat] = seed
+        out[3, flat] = 0.0
+    return out

@@ -112,8 +112,59 @@ def unpack(normalised: np.ndarray) -> np.ndarray:
 
 
 def solve_coefficients(durations: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
-    """Normalised-time coefficients (P, 3, J, 6) (ascending powers of s, cubics zero-padded)."""
+    """Normalised-time coefficients (P, 3, J, 6) (ascending powers of s, cubics zero-padded), by the
+    batched 14 × 14 solve. ``closed_form_coefficients`` gives the same without a solve."""
     return unpack(solve_normalised(durations, build_rhs(waypoints)))
+
+
+# The 14 × 14 system solved by elimination. h1 has three conditions at τ = 0 (θ0, zero velocity and
+# acceleration), so h1 = θ0 + d1 s³ with d1 = θ1 − θ0; likewise h3 = θ3 + d3 (s − 1)³ with d3 = θ3 − θ2.
+# Continuity then fixes the quintic's end values in its normalised time, with r1 = t2 / t1, r3 = t2 / t3:
+#   p(0) = θ1, p'(0) = 3 d1 r1, p''(0) = 6 d1 r1²,  p(1) = θ2, p'(1) = 3 d3 r3, p''(1) = −6 d3 r3²,
+# a quintic Hermite problem with the closed form below (D = θ2 − θ1). Every quintic coefficient is
+# linear in the features (1, r1, r1², r3, r3²): rows of QUINTIC_FEATURES, columns (D, d1, d3).
+QUINTIC_FEATURES = np.array(
+    [  # k0 (θ1 added separately), k1 .. k5; each entry: ((coef of D), (r1, r1² coefs of d1), (r3, r3² of d3))
+        [[0, 0, 0], [0, 0, 0], [0, 0, 0]],
+        [[0, 0, 0], [3, 0, 0], [0, 0, 0]],
+        [[0, 0, 0], [0, 3, 0], [0, 0, 0]],
+        [[10, 0, 0], [-18, -9, 0], [-12, -3, 0]],
+        [[-15, 0, 0], [24, 9, 0], [21, 6, 0]],
+        [[6, 0, 0], [-9, -3, 0], [-9, -3, 0]],
+    ],
+    dtype=float,
+)
+
+
+def quintic_weights(waypoints: np.ndarray) -> np.ndarray:
+    """(5, 6, J) weights W with quintic coefficients k[p, i, j] = sum_f feature[p, f] W[f, i, j] + θ1[j] [i = 0],
+    features (1, r1, r1², r3, r3²)."""
+    q = np.asarray(waypoints, dtype=float)
+    D, d1, d3 = q[2] - q[1], q[1] - q[0], q[3] - q[2]
+    F = QUINTIC_FEATURES
+    W = np.empty((5, 6, q.shape[1]))
+    W[0] = F[:, 0, 0, None] * D
+    W[1] = F[:, 1, 0, None] * d1
+    W[2] = F[:, 1, 1, None] * d1
+    W[3] = F[:, 2, 0, None] * d3
+    W[4] = F[:, 2, 1, None] * d3
+    return W
+
+
+def closed_form_coefficients(durations: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
+    """Normalised-time coefficients (P, 3, J, 6) in closed form (the elimination above); equal to
+    ``solve_coefficients`` up to rounding, without the solve."""
+    t = np.atleast_2d(np.asarray(durations, dtype=float))
+    q = np.asarray(waypoints, dtype=float)
+    r1, r3 = t[:, 1] / t[:, 0], t[:, 1] / t[:, 2]
+    feats = np.stack([np.ones_like(r1), r1, r1 * r1, r3, r3 * r3], axis=1)  # (P, 5)
+    c = np.zeros((t.shape[0], 3, q.shape[1], 6))
+    c[:, 0, :, 0], c[:, 0, :, 3] = q[0], q[1] - q[0]  # h1 = θ0 + d1 s³
+    d3 = q[3] - q[2]  # h3 = θ3 + d3 (s − 1)³ = (θ3 − d3) + 3 d3 s − 3 d3 s² + d3 s³
+    c[:, 2, :, 0], c[:, 2, :, 1], c[:, 2, :, 2], c[:, 2, :, 3] = q[3] - d3, 3 * d3, -3 * d3, d3
+    c[:, 1] = np.swapaxes(np.tensordot(feats, quintic_weights(q), axes=(1, 0)), 1, 2)  # (P, J, 6)
+    c[:, 1, :, 0] += q[1]
+    return c
 
 
 def shape_extrema(coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -162,7 +213,7 @@ class Trajectory:
     def from_durations(cls, durations, waypoints) -> Trajectory:
         t = np.asarray(durations, dtype=float).reshape(3)
         q = np.asarray(waypoints, dtype=float)
-        return cls(durations=t, coeffs=solve_coefficients(t[None], q)[0], waypoints=q)
+        return cls(durations=t, coeffs=closed_form_coefficients(t[None], q)[0], waypoints=q)
 
     @property
     def duration(self) -> float:
