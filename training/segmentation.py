@@ -74,7 +74,7 @@ class SegmentationModule(ExportableModule):
             self.net.anchors, self.net.strides, len(self.class_names), self.net.nm, imgsz, **_plain(loss)
         )
         self.optim_cfg = {
-            "lr0": 0.01, "lrf": 0.01, "momentum": 0.937, "weight_decay": 5e-4, "nesterov": True,
+            "name": "sgd", "lr0": 0.01, "lrf": 0.01, "momentum": 0.937, "weight_decay": 5e-4, "nesterov": True,
             "warmup_epochs": 3.0, "warmup_min_iters": 100, "warmup_momentum": 0.8, "warmup_bias_lr": 0.1,
             "schedule": "cosine", "nbs": 64, "grad_clip": 10.0,
         } | _plain(optim)  # fmt: skip
@@ -131,16 +131,19 @@ class SegmentationModule(ExportableModule):
         bs = self._batch_size()
         accumulate = max(round(o["nbs"] / bs), 1)
         wd = o["weight_decay"] * bs * accumulate / o["nbs"]
-        opt = torch.optim.SGD(
-            [
-                {"params": no_decay, "weight_decay": 0.0, "kind": "no_decay"},
-                {"params": decay, "weight_decay": wd, "kind": "decay"},
-                {"params": bias, "weight_decay": 0.0, "kind": "bias"},
-            ],
-            lr=o["lr0"],
-            momentum=o["momentum"],
-            nesterov=o["nesterov"],
-        )
+        groups = [
+            {"params": no_decay, "weight_decay": 0.0, "kind": "no_decay"},
+            {"params": decay, "weight_decay": wd, "kind": "decay"},
+            {"params": bias, "weight_decay": 0.0, "kind": "bias"},
+        ]
+        if o["name"] == "sgd":
+            opt = torch.optim.SGD(groups, lr=o["lr0"], momentum=o["momentum"], nesterov=o["nesterov"])
+        elif o["name"] == "adamw":  # what ultralytics' optimizer=auto picks for short runs (< 10k iterations)
+            opt = torch.optim.AdamW(groups, lr=o["lr0"], betas=(o["momentum"], 0.999))
+        else:
+            from datasets.errors import ConfigError
+
+            raise ConfigError(f"model.optim.name={o['name']!r}: choose sgd or adamw")
         for g in opt.param_groups:
             g["initial_lr"] = o["lr0"]
         return opt
@@ -172,9 +175,12 @@ class SegmentationModule(ExportableModule):
             if ni <= nw:
                 start = o["warmup_bias_lr"] if g["kind"] == "bias" else 0.0
                 g["lr"] = float(np.interp(ni, [0, nw], [start, target]))
-                g["momentum"] = float(np.interp(ni, [0, nw], [o["warmup_momentum"], o["momentum"]]))
+                if "momentum" in g:  # SGD only (AdamW keeps its betas, as ultralytics does)
+                    g["momentum"] = float(np.interp(ni, [0, nw], [o["warmup_momentum"], o["momentum"]]))
             else:
-                g["lr"], g["momentum"] = target, o["momentum"]
+                g["lr"] = target
+                if "momentum" in g:
+                    g["momentum"] = o["momentum"]
         if ni <= nw:
             return max(1, int(np.interp(ni, [0, nw], [1, nominal]).round()))
         return nominal

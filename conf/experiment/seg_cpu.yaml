@@ -14,9 +14,14 @@ model:
   net:
     scale: n
   optim:
-    nbs: 16                # nominal batch 16 (accumulate 2) instead of 64: 4x more SGD steps in the CPU budget;
-                           # at 64 a 70-min run makes only ~300 optimizer steps (measured: mask mAP50 0.0 after
-                           # 3 epochs / 48 steps). Weight decay is rescaled by YOLOv5's bs*accumulate/nbs rule.
+    # Short-budget optimiser, as ultralytics' optimizer=auto chooses below 10k iterations: AdamW with
+    # lr 0.002*5/(4+nc) = 7.14e-4, beta1 0.9. With YOLOv5's SGD (lr 0.01, nbs 64) a CPU run makes only ~300
+    # optimizer steps; measured here: class loss still at its prior (BCE 0.33/level) and mask mAP50 0.0 after
+    # 5 epochs. Nominal batch 16 (accumulate 2) gives 4x more steps; weight decay follows bs*accumulate/nbs.
+    name: adamw
+    lr0: 7.14e-4
+    momentum: 0.9
+    nbs: 16
   val:
     max_det: 100           # COCO's own maxDets; keeps per-epoch validation cheap on 2 cores (YOLOv5 uses 300)
 trainer:

@@ -24,6 +24,7 @@ model:
     balance: [4.0, 1.0, 0.4]
     label_smoothing: 0.0
   optim:
+    name: sgd              # sgd (YOLOv5) | adamw (ultralytics' choice for short runs; see experiment=seg_cpu)
     lr0: 0.01
     lrf: 0.01
     momentum: 0.937
