@@ -28,13 +28,13 @@ from .trajectory353 import (
     Trajectory,
     build_rhs,
     closed_form_coefficients,
+    piecewise_position_hull,
     position_range,
     quintic_weights,
     shape_extrema,
 )
 
 RTOL = 1e-9  # a limit counts as met when max <= limit · (1 + RTOL)
-_SAMPLE_POWERS = np.linspace(0.0, 1.0, 16)[None, :] ** np.arange(6)[:, None]  # (6, 16)
 
 
 @dataclass(frozen=True)
@@ -145,16 +145,18 @@ class BatchEvaluator:
         return scale, ok
 
     def _position_ok(self, c: np.ndarray) -> np.ndarray:
-        """Exact position check of coefficients (n, 3, J, 6): a sampled overshoot is a certain violation,
-        the rest is decided from the roots of the velocity (only the quintic can overshoot)."""
+        """Exact position check of coefficients (n, 3, J, 6) (only the quintic can overshoot): the
+        Bernstein hulls of 16 pieces decide almost every case (inside: fine; a piece's end value
+        outside: a certain violation); the rest is decided from the roots of the velocity."""
         quintic = c[:, 1]  # (n, J, 6)
-        samples = quintic @ _SAMPLE_POWERS  # (n, J, 16)
-        lo_lim, hi_lim = self.limits.position_min[:, None], self.limits.position_max[:, None]
-        ok = ~((samples < lo_lim) | (samples > hi_lim)).any(axis=(1, 2))
-        doubtful = np.flatnonzero(ok)
+        pmin, pmax = self.limits.position_min, self.limits.position_max
+        outer_lo, outer_hi, inner_lo, inner_hi = piecewise_position_hull(quintic)  # (n, J) each
+        ok = ((outer_lo >= pmin) & (outer_hi <= pmax)).all(axis=1)
+        certain_bad = ((inner_lo < pmin) | (inner_hi > pmax)).any(axis=1)
+        doubtful = np.flatnonzero(~ok & ~certain_bad)
         if doubtful.size:
             lo, hi = position_range(quintic[doubtful])
-            ok[doubtful] = ((lo >= self.limits.position_min) & (hi <= self.limits.position_max)).all(axis=1)
+            ok[doubtful] = ((lo >= pmin) & (hi <= pmax)).all(axis=1)
         return ok
 
 

@@ -107,11 +107,13 @@ def max_abs_on_unit(coeffs: np.ndarray) -> np.ndarray:
     return np.abs(horner(c, s)).max(axis=-1)
 
 
-def range_on_unit(coeffs: np.ndarray, bisection_steps: int = 60) -> tuple[np.ndarray, np.ndarray]:
+def range_on_unit(coeffs: np.ndarray, max_steps: int = 100) -> tuple[np.ndarray, np.ndarray]:
     """Exact (min, max) of p(s) on [0, 1] for p of degree <= 5 (coeffs (..., <=6)).
 
     The extrema are at the ends or at roots of p' (a quartic). p' is monotonic between consecutive
-    roots of p'' (a cubic), so each such bracket holds at most one root, found by bisection.
+    roots of p'' (a cubic), so each such bracket holds at most one root, found by Newton's method
+    safeguarded by bisection (a step that leaves the shrinking bracket is replaced by its midpoint),
+    iterated until every step is below 1e-15 (or the bracket is, or ``max_steps``).
     """
     c = np.zeros(coeffs.shape[:-1] + (6,))
     c[..., : coeffs.shape[-1]] = coeffs
@@ -121,14 +123,22 @@ def range_on_unit(coeffs: np.ndarray, bisection_steps: int = 60) -> tuple[np.nda
     lo, hi = knots[..., :-1], knots[..., 1:]  # (..., 4) brackets
     f_lo, f_hi = horner(d, lo), horner(d, hi)
     has_root = (f_lo * f_hi) <= 0
-    for _ in range(bisection_steps):
-        mid = 0.5 * (lo + hi)
-        f_mid = horner(d, mid)
-        left = (f_lo * f_mid) <= 0
-        hi = np.where(left, mid, hi)
-        lo = np.where(left, lo, mid)
-        f_lo = np.where(left, f_lo, f_mid)
-    roots = np.where(has_root, 0.5 * (lo + hi), 0.0)
+    lo = np.where(has_root, lo, hi)  # no root: a zero-width bracket that stays put
+    x = 0.5 * (lo + hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(max_steps):
+            fx, dfx = horner(d, x), horner(e, x)
+            left = (f_lo * fx) <= 0  # the root is in [lo, x]
+            hi = np.where(left, x, hi)
+            lo = np.where(left, lo, x)
+            f_lo = np.where(left, f_lo, fx)
+            newton = x - fx / dfx
+            x_new = np.where((newton >= lo) & (newton <= hi), newton, 0.5 * (lo + hi))
+            done = np.all((np.abs(x_new - x) <= 1e-15) | (hi - lo <= 1e-15))
+            x = x_new
+            if done:
+                break
+    roots = np.where(has_root, x, 0.0)
     values = horner(c, np.concatenate([knots[..., [0, -1]], roots], axis=-1))
     return values.min(axis=-1), values.max(axis=-1)
 

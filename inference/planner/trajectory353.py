@@ -272,3 +272,31 @@ class Trajectory:
         dv, da = shape_extrema(self.coeffs)  # (3, J)
         t = self.durations[:, None]
         return (dv / t).max(axis=0), (da / t**2).max(axis=0)
+
+
+def _piece_bernstein_matrix(pieces: int, n: int = 5) -> np.ndarray:
+    """(pieces · (n+1), n+1): power coefficients on [0, 1] -> Bernstein coefficients on each of
+    ``pieces`` equal sub-intervals (p(a + h u) re-expanded in u, then ``_BERNSTEIN``)."""
+    h = 1.0 / pieces
+    out = []
+    for i in range(pieces):
+        a = i * h
+        T = np.zeros((n + 1, n + 1))  # T[m, k]: coefficient of u^m contributed by c_k
+        for k in range(n + 1):
+            for m in range(k + 1):
+                T[m, k] = comb(k, m) * a ** (k - m) * h**m
+        out.append(_bernstein_matrix(n) @ T)
+    return np.concatenate(out, axis=0)
+
+
+HULL_PIECES = 16
+_PIECE_BERNSTEIN = _piece_bernstein_matrix(HULL_PIECES)
+
+
+def piecewise_position_hull(coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Range bounds of quintics (..., 6) from the Bernstein hulls of ``HULL_PIECES`` sub-intervals:
+    (outer min, outer max) contain the range (convex hull per piece) and (inner min, inner max) are
+    attained (the pieces' end values are values of p), so the exact range lies between the two."""
+    b = (coeffs @ _PIECE_BERNSTEIN.T).reshape(coeffs.shape[:-1] + (HULL_PIECES, 6))
+    ends = b[..., [0, -1]]
+    return b.min(axis=(-2, -1)), b.max(axis=(-2, -1)), ends.min(axis=(-2, -1)), ends.max(axis=(-2, -1))
