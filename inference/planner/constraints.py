@@ -88,54 +88,63 @@ class BatchEvaluator:
         self.inv_a = 1.0 / limits.acceleration
         self.tcp = tcp
         self.n_evaluations = 0
+        J = self._J = q.shape[1]
         d1, d3 = np.abs(q[1] - q[0]), np.abs(q[3] - q[2])
-        self._v_ends = (3.0 * d1 * self.inv_v).max(), (3.0 * d3 * self.inv_v).max()  # × 1/t1, 1/t3
-        self._a_ends = (6.0 * d1 * self.inv_a).max(), (6.0 * d3 * self.inv_a).max()  # × 1/t1², 1/t3²
-        W = quintic_weights(q)  # (5 features, 6 coefficients k0..k5, J)
-        n = np.arange(1, 6, dtype=float)[None, :, None]
-        dv = W[:, 1:] * n  # velocity in s: e1 + e2 s + e3 s² + e4 s³ + e5 s⁴
-        da = dv[:, 1:] * n[:, :4]  # acceleration: f2 + f3 s + f4 s² + f5 s³
-        jerk = da[:, 1:] * n[:, :3]  # jerk: g0 + g1 s + g2 s²
-        bern = np.einsum("fkj,ik->fij", W, _BERNSTEIN)  # (5, 6, J), θ1 added per call
-        self._weights = np.ascontiguousarray(np.concatenate([dv, da, jerk, bern], axis=1).reshape(5, -1))
-        self._theta1 = q[1]
-        self._J = q.shape[1]
+        # cubic-segment maxima relative to the limits, (2 = v, a; 1): × 1/t1 (1/t1²) and 1/t3 (1/t3²)
+        self._ends1 = np.array([(3.0 * d1 * self.inv_v).max(), (6.0 * d1 * self.inv_a).max()])[:, None]
+        self._ends3 = np.array([(3.0 * d3 * self.inv_v).max(), (6.0 * d3 * self.inv_a).max()])[:, None]
+        self._inv_lim = np.stack([self.inv_v, self.inv_a])[:, :, None]  # (2, J, 1)
+        W = quintic_weights(q)[[0, 1, 3, 2, 4]]  # (5 features (1, r1, r3, r1², r3²), k0..k5, J)
+        e = W[:, 1:] * np.arange(1, 6.0)[None, :, None]  # velocity in s: e1 + e2 s + .. + e5 s⁴
+        f = e[:, 1:] * np.arange(1, 5.0)[None, :, None]  # acceleration: f2 + f3 s + f4 s² + f5 s³
+        horner = np.zeros((5, 5, 2, J))  # (feature, power, velocity / acceleration, J)
+        horner[:, :, 0], horner[:, :4, 1] = e, f
+        f2, f3, f4, f5 = (f[:, i] for i in range(4))
+        cubic = np.stack([f5, f4 / 3.0, f3 / 3.0, f2 / 2.0], axis=1)  # acceleration's roots, see below
+        quad = np.stack([3.0 * f5, f4, f3], axis=1)  # jerk / 2 = (3 f5 s² + 2 f4 s + f3) / 2
+        bern = np.einsum("fkj,ik->fij", W, _BERNSTEIN)  # (5, 6, J), θ1 in the limits below
+        rows = np.concatenate([horner.reshape(5, 10, J), cubic, quad, bern], axis=1)  # (5, 23, J)
+        self._weights = np.ascontiguousarray(rows.transpose(1, 2, 0).reshape(-1, 5))  # (23 J, 5)
+        self._bern_lo = (limits.position_min - q[1])[:, None]  # (J, 1)
+        self._bern_hi = (limits.position_max - q[1])[:, None]
 
     def __call__(self, durations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """durations (P, 3) -> (scale k (P,), position_ok (P,) bool). Feasible iff k <= 1 and position_ok."""
         t = np.asarray(durations, dtype=float)
         P, J = t.shape[0], self._J
         self.n_evaluations += P
-        inv = 1.0 / t  # (P, 3)
-        feats = np.empty((P, 5))
-        feats[:, 0] = 1.0
-        np.multiply(t[:, 1], inv[:, 0], out=feats[:, 1])  # r1
-        np.multiply(t[:, 1], inv[:, 2], out=feats[:, 3])  # r3
-        np.multiply(feats[:, 1], feats[:, 1], out=feats[:, 2])
-        np.multiply(feats[:, 3], feats[:, 3], out=feats[:, 4])
-        co = (feats @ self._weights).reshape(P, 18, J).transpose(1, 0, 2)  # (18, P, J)
-        e1, e2, e3, e4, e5, f2, f3, f4, f5, g0, g1, g2 = co[:12]
-        # quintic |v|: the velocity at the acceleration's roots (a superset of them, all inside [0, 1])
-        s = unit_cubic_candidates(f5, f4, f3, f2)  # (4, P, J)
-        vq = np.abs(e1 + s * (e2 + s * (e3 + s * (e4 + s * e5)))).max(axis=0)
-        # quintic |a|: the acceleration at the jerk's roots (cancellation-free quadratic formula)
+        inv = (1.0 / t).T  # (3, P)
+        feats = np.empty((5, P))
+        feats[0] = 1.0
+        np.multiply(t[:, 1], inv[::2], out=feats[1:3])  # r1 = t2 / t1, r3 = t2 / t3
+        np.multiply(feats[1:3], feats[1:3], out=feats[3:])
+        co = (self._weights @ feats).reshape(23, J, P)  # every row below, for all joints and particles
+        # candidates (2 = velocity, acceleration; 4; J, P): the roots of the next derivative (a superset
+        # of them, all inside [0, 1]); the quintic's end values are the cubics' maxima (``_ends``)
+        s = np.empty((2, 4, J, P))
+        unit_cubic_candidates(*co[10:14], scaled=True, out=s[0])
+        b2, g2, g0 = co[15], co[14], co[16]  # jerk / 2 = g2 s² + 2 b2 s + g0, cancellation-free roots
         with np.errstate(divide="ignore", invalid="ignore"):
-            half = -0.5 * (g1 + np.copysign(np.sqrt(g1 * g1 - 4.0 * g2 * g0), g1))
-            r = np.stack([half / g2, g0 / half])  # NaN / inf where absent: clipped into [0, 1] below
-        np.fmin(np.fmax(r, 0.0, out=r), 1.0, out=r)
-        aq = np.abs(f2 + r * (f3 + r * (f4 + r * f5))).max(axis=0)
-        inv2 = inv * inv
-        v_ratio = np.maximum(
-            np.maximum(self._v_ends[0] * inv[:, 0], self._v_ends[1] * inv[:, 2]),
-            (vq * self.inv_v).max(axis=1) * inv[:, 1],
-        )
-        a_ratio = np.maximum(
-            np.maximum(self._a_ends[0] * inv2[:, 0], self._a_ends[1] * inv2[:, 2]),
-            (aq * self.inv_a).max(axis=1) * inv2[:, 1],
-        )
-        scale = np.maximum(v_ratio, np.sqrt(a_ratio))
-        bern = co[12:] + self._theta1  # (6, P, J) Bernstein coefficients of the quintic
-        ok = ((bern >= self.limits.position_min) & (bern <= self.limits.position_max)).all(axis=(0, 2))
+            half = -(b2 + np.copysign(np.sqrt(b2 * b2 - g2 * g0), b2))
+            np.divide(half, g2, out=s[1, 0])
+            np.divide(g0, half, out=s[1, 1])  # NaN / inf where absent: clipped into [0, 1]
+        s[1, 2:] = 0.0
+        np.fmin(np.fmax(s[1, :2], 0.0, out=s[1, :2]), 1.0, out=s[1, :2])
+        h = co[:10].reshape(5, 2, 1, J, P)  # (power, v / a, 1, J, P)
+        acc = h[4] * s + h[3]
+        for k in (2, 1, 0):
+            acc *= s
+            acc += h[k]
+        np.abs(acc, out=acc)
+        ratio = np.empty((2, 3, P))  # (v, a) × (h1, h2, h3): max / limit in normalised time
+        ratio[:, 0], ratio[:, 2] = self._ends1, self._ends3
+        np.max(acc.max(axis=1) * self._inv_lim, axis=1, out=ratio[:, 1])
+        ratio[0] *= inv
+        ratio[1] *= inv * inv
+        np.sqrt(ratio[1], out=ratio[1])  # acceleration scales with k²
+        scale = ratio.max(axis=(0, 1))
+        bern = co[17:]  # (6, J, P) Bernstein coefficients of the quintic, less θ1
+        ok = ((bern >= self._bern_lo) & (bern <= self._bern_hi)).all(axis=(0, 1))
         if not ok.all():  # the hull is only sufficient: decide the rest exactly
             doubtful = np.flatnonzero(~ok)
             ok[doubtful] = self._position_ok(closed_form_coefficients(t[doubtful], self.waypoints))

@@ -143,7 +143,9 @@ def range_on_unit(coeffs: np.ndarray, max_steps: int = 100) -> tuple[np.ndarray,
     return values.min(axis=-1), values.max(axis=-1)
 
 
-def unit_cubic_candidates(c3, c2, c1, c0, near_quadratic: float = 1e-4) -> np.ndarray:
+def unit_cubic_candidates(
+    c3, c2, c1, c0, near_quadratic: float = 1e-4, scaled: bool = False, out: np.ndarray | None = None
+) -> np.ndarray:
     """Points of [0, 1] that include every real root of c3 s³ + c2 s² + c1 s + c0 inside it -> (4, ...).
 
     The lean form of ``cubic_roots`` for the optimisers' hot path: both closed forms (Cardano's one
@@ -152,34 +154,43 @@ def unit_cubic_candidates(c3, c2, c1, c0, near_quadratic: float = 1e-4) -> np.nd
     [0, 1], so a maximum over them can only miss nothing: a superset of the critical points is all
     the extremum search needs. Where |c3| <= near_quadratic · sum|c| the closed form would lose
     precision to cancellation, so those elements take ``cubic_roots`` (quadratic seeds + Newton).
+    ``scaled``: the arguments are (c3, c2 / 3, c1 / 3, c0 / 2), which saves three multiplies.
     """
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        inv = 1.0 / c3
-        A3 = c2 * inv * (1.0 / 3.0)
-        B, C = c1 * inv, c0 * inv
-        p3 = B * (1.0 / 3.0) - A3 * A3  # p / 3 of the depressed cubic y³ + p y + q
-        hq = A3 * (A3 * A3 - 0.5 * B) + 0.5 * C  # q / 2
-        disc = hq * hq + p3 * p3 * p3
+    if scaled:
+        a, b3, c3_, d2 = c3, c2, c1, c0
+    else:
+        a, b3, c3_, d2 = c3, c2 * (1.0 / 3.0), c1 * (1.0 / 3.0), c0 * 0.5
+    if out is None:
         out = np.empty((4,) + np.shape(c0))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        inv = 1.0 / a
+        A3 = b3 * inv  # c2 / 3 c3
+        B3 = c3_ * inv  # c1 / 3 c3
+        A3sq = A3 * A3
+        p3 = B3 - A3sq  # p / 3 of the depressed cubic y³ + p y + q
+        hq = A3 * (A3sq - 1.5 * B3) + d2 * inv  # q / 2
+        disc = hq * hq + p3 * p3 * p3
         u = np.cbrt(np.abs(hq) + np.sqrt(disc))  # NaN where three real roots: handled by the clip
         np.copysign(u, -hq, out=u)
-        out[0] = u - p3 / u - A3
+        np.subtract(u - p3 / u, A3, out=out[0])
         P3 = -p3
         sq = np.sqrt(P3)
-        m = 2.0 * sq
         cos3 = np.fmin(np.fmax(-hq / (P3 * sq), -1.0), 1.0)
         theta = np.arccos(cos3) * (1.0 / 3.0)
-        c, s = np.cos(theta), np.sin(theta)
-        mc, ms = m * c, m * s * (0.5 * np.sqrt(3.0))
-        out[1] = mc - A3
-        out[2] = -0.5 * mc + ms - A3  # m cos(θ − 2π/3)
-        out[3] = -0.5 * mc - ms - A3  # m cos(θ + 2π/3)
+        mc, ms = (2.0 * sq) * np.cos(theta), (np.sqrt(3.0) * sq) * np.sin(theta)
+        np.subtract(mc, A3, out=out[1])
+        mc *= -0.5
+        mc -= A3
+        np.add(mc, ms, out=out[2])  # m cos(θ − 2π/3)
+        np.subtract(mc, ms, out=out[3])  # m cos(θ + 2π/3)
     np.fmax(out, 0.0, out=out)
     np.fmin(out, 1.0, out=out)
-    flat = np.abs(c3) <= near_quadratic * (np.abs(c2) + np.abs(c1) + np.abs(c0))
+    flat = np.abs(a) <= near_quadratic * (np.abs(b3) * 3.0 + np.abs(c3_) * 3.0 + np.abs(d2) * 2.0)
     if flat.any():
         with np.errstate(all="ignore"):
-            seed = cubic_roots(c3[flat], c2[flat], c1[flat], c0[flat], near_quadratic=np.inf)
+            seed = cubic_roots(
+                a[flat], 3.0 * b3[flat], 3.0 * c3_[flat], 2.0 * d2[flat], near_quadratic=np.inf
+            )
         seed = np.fmin(np.fmax(np.moveaxis(seed, -1, 0), 0.0), 1.0)
         out[:3, flat] = seed
         out[3, flat] = 0.0
