@@ -13,6 +13,7 @@ from inference.planner.trajectory353 import (
     Trajectory,
     build_system,
     closed_form_coefficients,
+    piecewise_position_hull,
     solve_coefficients,
 )
 
@@ -160,6 +161,22 @@ def test_polynomial_roots_and_ranges():
     s = np.linspace(0, 1, 100001)
     p = 2 * s**3 - 3 * s**4 + s**5
     assert lo == pytest.approx(p.min(), abs=1e-12) and hi == pytest.approx(p.max(), abs=1e-9)
+
+
+@SETTINGS
+@given(st.lists(st.floats(-20.0, 20.0), min_size=6, max_size=6), st.booleans())
+def test_exact_range_lies_between_the_piecewise_hull_bounds_and_matches_dense_samples(c, cubic):
+    c = np.array(c)
+    if cubic:  # h1 = θ0 + d s³: a double root of p' at s = 0
+        c[[1, 2, 4, 5]] = 0.0
+    lo, hi = range_on_unit(c)
+    out_lo, out_hi, in_lo, in_hi = piecewise_position_hull(c)
+    assert out_lo <= lo + 1e-12 and lo <= in_lo + 1e-12 and in_hi <= hi + 1e-12 and hi <= out_hi + 1e-12
+    s = np.linspace(0, 1, 200001)
+    p = np.polynomial.polynomial.polyval(s, c)
+    scale = 1 + np.abs(c).sum()
+    assert lo <= p.min() + 1e-12 * scale and hi >= p.max() - 1e-12 * scale
+    assert lo >= p.min() - 1e-8 * scale and hi <= p.max() + 1e-8 * scale
 
 
 def test_position_overshoot_is_detected_exactly():

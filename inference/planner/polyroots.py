@@ -112,8 +112,10 @@ def range_on_unit(coeffs: np.ndarray, max_steps: int = 100) -> tuple[np.ndarray,
 
     The extrema are at the ends or at roots of p' (a quartic). p' is monotonic between consecutive
     roots of p'' (a cubic), so each such bracket holds at most one root, found by Newton's method
-    safeguarded by bisection (a step that leaves the shrinking bracket is replaced by its midpoint),
-    iterated until every step is below 1e-15 (or the bracket is, or ``max_steps``).
+    safeguarded by bisection (a step that leaves the shrinking bracket is replaced by its midpoint).
+    It stops when, for every bracket, how far p can still move is below 1e-15 of the polynomial's
+    scale: width · max|p'| at the bracket ends (a bound, p' being monotonic there) or, once Newton
+    converges from one side, p'(x)² / |p''(x)| (the quadratic model's change of p to the root).
     """
     c = np.zeros(coeffs.shape[:-1] + (6,))
     c[..., : coeffs.shape[-1]] = coeffs
@@ -123,21 +125,24 @@ def range_on_unit(coeffs: np.ndarray, max_steps: int = 100) -> tuple[np.ndarray,
     lo, hi = knots[..., :-1], knots[..., 1:]  # (..., 4) brackets
     f_lo, f_hi = horner(d, lo), horner(d, hi)
     has_root = (f_lo * f_hi) <= 0
-    lo = np.where(has_root, lo, hi)  # no root: a zero-width bracket that stays put
+    lo = np.where(has_root & (f_hi != 0), lo, hi)  # no root, or a root at hi: a zero-width bracket
+    hi = np.where(f_lo == 0, lo, hi)  # a root at lo (e.g. a cubic's double root at s = 0)
+    f_hi = np.where(f_lo == 0, f_lo, f_hi)
+    tol = 1e-15 * (np.abs(c).sum(axis=-1, keepdims=True) + 1e-300)
     x = 0.5 * (lo + hi)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for _ in range(max_steps):
             fx, dfx = horner(d, x), horner(e, x)
-            left = (f_lo * fx) <= 0  # the root is in [lo, x]
-            hi = np.where(left, x, hi)
-            lo = np.where(left, lo, x)
-            f_lo = np.where(left, f_lo, fx)
-            newton = x - fx / dfx
-            x_new = np.where((newton >= lo) & (newton <= hi), newton, 0.5 * (lo + hi))
-            done = np.all((np.abs(x_new - x) <= 1e-15) | (hi - lo <= 1e-15))
-            x = x_new
-            if done:
+            step = fx / dfx
+            bracket = (hi - lo) * np.maximum(np.abs(f_lo), np.abs(f_hi))
+            if np.all((bracket <= tol) | (np.abs(step * fx) <= tol)):
+                x = np.where((x - step >= lo) & (x - step <= hi), x - step, x)
                 break
+            left = (f_lo * fx) <= 0  # the root is in [lo, x]
+            hi, f_hi = np.where(left, x, hi), np.where(left, fx, f_hi)
+            lo, f_lo = np.where(left, lo, x), np.where(left, f_lo, fx)
+            newton = x - step
+            x = np.where((newton >= lo) & (newton <= hi), newton, 0.5 * (lo + hi))
     roots = np.where(has_root, x, 0.0)
     values = horner(c, np.concatenate([knots[..., [0, -1]], roots], axis=-1))
     return values.min(axis=-1), values.max(axis=-1)
