@@ -93,6 +93,15 @@ class ParticleSwarm:
         """Hook after the move of iteration n: may overwrite rows of x / v in place; returns how many."""
         return 0
 
+    def _schedule(self) -> list[tuple[float, float, float]]:
+        """``coefficients(n)`` for n = 1..N, computed once per optimiser (its settings are fixed)."""
+        key = tuple(sorted((k, v) for k, v in vars(self).items() if isinstance(v, (bool, int, float, str))))
+        cached = getattr(self, "_schedule_cache", None)
+        if cached is None or cached[0] != key:
+            cached = (key, [self.coefficients(n) for n in range(1, self.n_iterations + 1)])
+            self._schedule_cache = cached
+        return cached[1]
+
     # -- the swarm -----------------------------------------------------------------------------------
     def fitness(self, x: np.ndarray, evaluator: BatchEvaluator) -> tuple[np.ndarray, np.ndarray]:
         """(fitness (M,), repaired feasible total time (M,)) of positions x (M, 3)."""
@@ -124,21 +133,33 @@ class ParticleSwarm:
         if history is not None:
             history[0] = x
         perturbed = np.zeros(N, dtype=int)
+        schedule = self._schedule()
+        lo, hi, vmax = self.lo, self.hi, self.vmax
+        social, out = np.empty_like(x), np.empty(x.shape, dtype=bool)
+        x = x.copy()  # moved in place from here on
         for n in range(1, N + 1):
-            w, c1, c2 = self.coefficients(n)
+            w, c1, c2 = schedule[n - 1]
             r1, r2 = rng.random((2, M, 3))
-            v = w * v + c1 * r1 * (pbest - x) + c2 * r2 * (gbest - x)
-            np.clip(v, -self.vmax, self.vmax, out=v)
-            x = x + v
-            out = (x < self.lo) | (x > self.hi)
-            v[out] = 0.0
-            np.clip(x, self.lo, self.hi, out=x)
+            # v = w v + c1 r1 (pbest − x) + c2 r2 (gbest − x), in place, in the same order of operations
+            v *= w
+            r1 *= c1
+            r1 *= np.subtract(pbest, x, out=social)
+            v += r1
+            r2 *= c2
+            r2 *= np.subtract(gbest, x, out=social)
+            v += r2
+            np.maximum(np.minimum(v, vmax, out=v), -vmax, out=v)
+            x += v
+            np.logical_or(np.less(x, lo, out=out), x > hi, out=out)
+            np.copyto(v, 0.0, where=out)
+            np.maximum(np.minimum(x, hi, out=x), lo, out=x)
             perturbed[n - 1] = self.perturb(n, x, v, pbest, pbest_f, gbest, stall, rng)
             f, rep = self.fitness(x, evaluator)
             better = f < pbest_f
             improved = better & (f < pbest_f - 1e-9 * np.where(np.isfinite(pbest_f), pbest_f, 0.0))
             stall = np.where(improved, 0, stall + 1)
-            pbest[better], pbest_f[better] = x[better], f[better]
+            np.copyto(pbest, x, where=better[:, None])
+            np.copyto(pbest_f, f, where=better)
             g = int(np.argmin(pbest_f))
             if pbest_f[g] < gbest_f:
                 gbest, gbest_f = pbest[g].copy(), pbest_f[g]
