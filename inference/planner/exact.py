@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from math import sqrt
 
 import numpy as np
 
@@ -140,29 +141,39 @@ class ExactOptimum:
 
         Where two limits bind at once the optimum sits at the bottom of a narrow curved valley that
         a grid pattern search crawls along only slowly; the covariance learns the valley direction.
+        The 2 × 2 covariance algebra (Cholesky factor, determinant, largest eigenvalue) is done in
+        closed form on Python floats: per generation only the sampling and one batched evaluation
+        touch numpy.
         """
         rng = np.random.default_rng(self.seed)
         lam, mu = self.polish_samples, max(2, self.polish_samples // 4)
         w = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
         w /= w.sum()
-        C = np.eye(2)
+        ca, cb, cc = 1.0, 0.0, 1.0  # C = [[ca, cb], [cb, cc]]
         n_eval = 0
+        A = np.zeros((2, 2))
         for g in range(1, self.polish_generations + 1):  # noqa: B007 (g is returned)
-            A = np.linalg.cholesky(C + 1e-300 * np.eye(2))
+            l11 = sqrt(ca)
+            l21 = cb / l11
+            A[0, 0], A[1, 0], A[1, 1] = l11, l21, sqrt(max(cc - l21 * l21, 0.0))
             z = rng.standard_normal((lam, 2)) @ A.T
-            y = np.clip(centre + sigma * z, -self.R, self.R)  # the same ratio box as the grid
+            y = np.maximum(np.minimum(centre + sigma * z, self.R), -self.R)  # the grid's ratio box
             f = self.objective(y, evaluator)
             n_eval += lam
             order = np.argsort(f)
-            best = order[:mu]
-            C = 0.7 * C + 0.3 * (w[:, None, None] * z[best, :, None] * z[best, None, :]).sum(axis=0)
-            C /= np.sqrt(max(np.linalg.det(C), 1e-300))  # keep the volume: σ carries the scale
-            if f[order[0]] < f_centre:
-                centre, f_centre = y[order[0]], f[order[0]]
+            zb = z[order[:mu]]
+            S = (zb * w[:, None]).T @ zb  # Σ w_i z_i z_iᵀ over the μ best
+            ca, cb, cc = 0.7 * ca + 0.3 * S[0, 0], 0.7 * cb + 0.3 * S[0, 1], 0.7 * cc + 0.3 * S[1, 1]
+            norm = sqrt(max(ca * cc - cb * cb, 1e-300))  # keep the volume (det C = 1): σ carries the scale
+            ca, cb, cc = ca / norm, cb / norm, cc / norm
+            best = order[0]
+            if f[best] < f_centre:
+                centre, f_centre = y[best], f[best]
                 sigma *= 1.3
             else:
                 sigma *= 0.6
-            if sigma * np.sqrt(np.linalg.eigvalsh(C)[-1]) < self.polish_tolerance:
+            largest = 0.5 * (ca + cc) + sqrt(0.25 * (ca - cc) ** 2 + cb * cb)
+            if sigma * sqrt(largest) < self.polish_tolerance:
                 break
         return centre, f_centre, n_eval, g
 
