@@ -15,9 +15,13 @@ _EPS = 1e-12
 
 def horner(coeffs: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Evaluate sum_k coeffs[..., k] s**k; ``s`` is (..., m) (m points per polynomial) -> (..., m)."""
-    out = np.zeros(np.broadcast_shapes(coeffs.shape[:-1] + (1,), s.shape))
-    for k in range(coeffs.shape[-1] - 1, -1, -1):
-        out = out * s + coeffs[..., k : k + 1]
+    n = coeffs.shape[-1]
+    if n == 1:
+        return np.zeros(np.broadcast_shapes(coeffs.shape[:-1] + (1,), np.shape(s))) + coeffs
+    out = coeffs[..., n - 1 : n] * s + coeffs[..., n - 2 : n - 1]
+    for k in range(n - 3, -1, -1):
+        out *= s
+        out += coeffs[..., k : k + 1]
     return out
 
 
