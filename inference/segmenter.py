@@ -103,6 +103,7 @@ class Segmenter:
         threads: int = 2,
         multi_label: bool = False,
         providers: list[str] | None = None,
+        spin: bool = False,
     ):
         import onnxruntime as ort
 
@@ -115,6 +116,9 @@ class Segmenter:
         opts.intra_op_num_threads = int(threads)
         opts.inter_op_num_threads = 1
         opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        # Idle worker threads spin by default; on a shared, oversubscribed CPU that burns the cores the
+        # other thread needs. spin=True is slightly faster on an otherwise idle machine.
+        opts.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
         self.session = ort.InferenceSession(
             str(onnx_path), sess_options=opts, providers=providers or ["CPUExecutionProvider"]
         )

@@ -83,6 +83,9 @@ def main() -> None:
     ap.add_argument("--warmup", type=int, default=10)
     ap.add_argument("--conf", type=float, default=0.25)
     ap.add_argument("--iou", type=float, default=0.45)
+    ap.add_argument(
+        "--spin", action="store_true", help="let onnxruntime worker threads spin-wait (idle machine)"
+    )
     args = ap.parse_args()
     from inference.segmenter import Segmenter
 
@@ -97,8 +100,11 @@ def main() -> None:
     rgb = test_image(args.image)
     if rgb.shape[:2] != (480, 640):
         rgb = cv2.resize(rgb, (640, 480), interpolation=cv2.INTER_AREA)
-    seg = Segmenter.from_card(model, conf=args.conf, iou=args.iou, threads=args.threads)
-    print(f"model {model}  input {seg.imgsz}  image {rgb.shape[1]}x{rgb.shape[0]}  threads {args.threads}")
+    seg = Segmenter.from_card(model, conf=args.conf, iou=args.iou, threads=args.threads, spin=args.spin)
+    print(
+        f"model {model}  input {seg.imgsz}  image {rgb.shape[1]}x{rgb.shape[0]}  threads {args.threads}"
+        f"  spin {args.spin}"
+    )
     print(f"load before: {uptime()}")
     for _ in range(args.warmup):
         seg(rgb)
