@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # torch (--fresh export) must not spin on a shared CPU
 
 
 def uptime() -> str:
