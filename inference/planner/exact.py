@@ -100,9 +100,9 @@ class ExactOptimum:
                 "planner: every ratio t1:t2:t3 on the search grid leaves the joint position limits; "
                 "move the waypoints away from the limits"
             )
-        centres = self._distinct_minima(grid, f, axis[1] - axis[0])
+        chosen = self._distinct_minima(grid, f, axis[1] - axis[0])
+        centres, best_f = grid[chosen], f[chosen]  # their objective values are the grid's
         steps = np.full(len(centres), (axis[1] - axis[0]) / 2.0)
-        best_f = self.objective(centres, evaluator)
         rounds = 0
         while rounds < self.max_rounds and steps.max() > self.tolerance:
             # the local grid turns by the golden angle each round: an optimum in a narrow diagonal valley
@@ -132,9 +132,8 @@ class ExactOptimum:
             n_eval += n_polish
             rounds += g
         t = _durations(centre[None])
-        k, _ = evaluator(t)
-        durations = t[0] * k[0]
-        return ExactResult(durations, float(durations.sum()), time.perf_counter() - t0, n_eval + 2, rounds)
+        durations = t[0] * (f_centre / t[0].sum())  # F = (t1 + t2 + t3) · k: the scale without a call
+        return ExactResult(durations, float(durations.sum()), time.perf_counter() - t0, n_eval, rounds)
 
     def _polish(self, centre, f_centre, evaluator, sigma):
         """Elitist evolution strategy with a rank-μ covariance update, batched per generation.
@@ -177,8 +176,8 @@ class ExactOptimum:
                 break
         return centre, f_centre, n_eval, g
 
-    def _distinct_minima(self, grid: np.ndarray, f: np.ndarray, spacing: float) -> np.ndarray:
-        """The best grid points, at most ``candidates``, at least two cells apart (distinct basins)."""
+    def _distinct_minima(self, grid: np.ndarray, f: np.ndarray, spacing: float) -> list[int]:
+        """Indices of the best grid points, at most ``candidates``, at least two cells apart (distinct basins)."""
         order = np.argsort(f)
         chosen = []
         for i in order:
@@ -188,4 +187,4 @@ class ExactOptimum:
                 chosen.append(i)
             if len(chosen) == self.candidates:
                 break
-        return grid[chosen]
+        return chosen
