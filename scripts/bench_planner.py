@@ -38,9 +38,9 @@ def op_us() -> float:
     return min(timeit.repeat(lambda: a * b, number=2000, repeat=5)) / 2000 * 1e6
 
 
-def time_plans(planner: Planner, q, repeats: int) -> np.ndarray:
+def time_plans(planner: Planner, q, repeats: int, seed: int = 0) -> np.ndarray:
     walls = []
-    for s in range(repeats):
+    for s in range(seed, seed + repeats):
         rng = np.random.default_rng(s)
         t0 = time.perf_counter()
         planner.plan(q, rng)
@@ -71,7 +71,7 @@ def main() -> None:
     calls = timeit.repeat(lambda: ev(t), number=1, repeat=3000)
     unit_min, unit_med = min(calls) * 1e6, float(np.median(calls)) * 1e6
     print(
-        f"evaluator (30 particles, one batched 14x14 solve + exact maxima): min {unit_min:.0f} us/call "
+        f"evaluator (30 particles, closed-form 3-5-3 coefficients + exact root-based maxima): min {unit_min:.0f} us/call "
         f"(least-disturbed of 3000 single calls), median {unit_med:.0f} us/call  {load()}"
     )
     # the swarm's own bookkeeping, with the evaluator replaced by a stub that returns fixed arrays
@@ -105,10 +105,17 @@ def main() -> None:
         counter = Count()
         planners[name].optimiser.optimise(counter)
         print(f"{name}: {counter.calls} batched evaluator calls, {counter.points} duration triples per plan")
-    for name, planner in planners.items():
+    for planner in planners.values():
         planner.plan(q)  # warm-up
-        walls = time_plans(planner, q, args.repeats)
-        T = planner.last.total_time
+    # round robin, so that every planner sees the same (shared-machine) load
+    timed = {name: [] for name in planners}
+    for s in range(args.repeats):
+        for name, planner in planners.items():
+            timed[name].append(time_plans(planner, q, 1, seed=s)[0])
+    for name, planner in planners.items():
+        planner.plan(q, np.random.default_rng(0))
+        walls = np.asarray(timed[name])
+        T = planner.last.total_time  # seed 0
         target = 5.0 if name.startswith("exact") else 20.0
         verdict = "met" if np.median(walls) <= target else "NOT met"
         print(
