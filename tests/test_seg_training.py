@@ -187,3 +187,44 @@ def test_fast_dev_run_through_train_entry_point(tiny_root, tmp_path):
     metrics = train(cfg)
     assert np.isfinite(metrics["train/loss_step"])
     assert "val/mask_map50" in metrics
+
+
+def test_labelme_folder_without_splits_is_split_by_seed(tmp_path):
+    root = make_tiny_scenes(tmp_path / "user", n=6)
+    import shutil
+
+    shutil.rmtree(root / "splits")
+    dm = SegDataModule(root=str(root), imgsz=128, val_fraction=0.2, test_fraction=0.2, seed=0)
+    dm.setup("fit")
+    sizes = {s: len(dm.records[s]) for s in ("train", "val", "test")}
+    assert sizes == {"train": 4, "val": 1, "test": 1}
+    ids = [r.scene_id for s in ("train", "val", "test") for r in dm.records[s]]
+    assert len(set(ids)) == 6
+
+
+def test_augmentation_keeps_masks_boxes_and_keypoints_together():
+    from datasets.seg_transforms import Sample, apply_transform, build_transform
+
+    rng = np.random.default_rng(1)
+    ins = np.zeros((96, 128), np.uint16)
+    ins[10:40, 10:50], ins[50:90, 70:110] = 1, 2
+    kps = np.array(
+        [[30.0, 25.0, 10.0], [90.0, 70.0, 45.0]], np.float32
+    )  # one grasp centre inside each instance
+    sample = Sample(
+        rng.integers(0, 255, (96, 128, 3), dtype=np.uint8), ins, np.array([3, 7]), kps, np.array([0, 1])
+    )
+    tf = build_transform(128, augment=True, degrees=30.0, fliplr=0.5, flipud=0.5, mosaic=1.0)
+    for _ in range(10):
+        out = apply_transform(tf, sample, [sample, sample, sample])
+        assert len(out["masks"]) == len(out["class_ids"]) == len(out["boxes"])
+        assert set(out["class_ids"].tolist()) <= {3, 7}
+        for m, b in zip(out["masks"], out["boxes"]):
+            ys, xs = np.nonzero(m)
+            assert (b == [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]).all()
+        for (x, y, _), k in zip(out["keypoints"], out["keypoint_instance"]):
+            m = out["masks"][k]
+            yi, xi = min(max(int(round(y)), 0), 127), min(max(int(round(x)), 0), 127)
+            assert m[
+                max(yi - 2, 0) : yi + 3, max(xi - 2, 0) : xi + 3
+            ].any()  # the keypoint stays on its instance
