@@ -179,6 +179,22 @@ def test_exact_range_lies_between_the_piecewise_hull_bounds_and_matches_dense_sa
     assert lo >= p.min() - 1e-8 * scale and hi <= p.max() + 1e-8 * scale
 
 
+@SETTINGS
+@given(problems(max_joints=3), st.floats(0.0, 0.5))
+def test_batch_position_and_scale_verdicts_match_the_exact_check(problem, margin):
+    """Many duration triples (extreme ratios included) against limits just outside the waypoints:
+    the batch's hull / piecewise-hull / exact-range cascade agrees with ``check`` on every triple."""
+    q, _ = problem
+    J = q.shape[1]
+    limits = Limits.build(J, 1.0, 2.0, q.min(axis=0) - margin - 1e-3, q.max(axis=0) + margin + 1e-3)
+    t = np.exp(np.random.default_rng(0).uniform(np.log(0.05), np.log(5.0), (64, 3)))
+    k, ok = BatchEvaluator(q, limits)(t)
+    for i in range(len(t)):
+        report = check(Trajectory.from_durations(t[i], q), limits)
+        assert ok[i] == (not any("position" in v for v in report.violations))
+        assert k[i] == pytest.approx(report.scale, rel=1e-9)
+
+
 def test_position_overshoot_is_detected_exactly():
     q = np.array([[0.0], [1.0], [1.0], [0.0]])  # out and back: the quintic overshoots 1.0
     limits = Limits.build(1, 100.0, 100.0, -2.0, 1.0 + 1e-6)
