@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .limits import Limits
-from .polyroots import unit_cubic_candidates
+from .polyroots import replace_nearly_quadratic, unit_cubic_closed_form
 from .trajectory353 import (
     _BERNSTEIN,
     Trajectory,
@@ -35,6 +35,8 @@ from .trajectory353 import (
 )
 
 RTOL = 1e-9  # a limit counts as met when max <= limit · (1 + RTOL)
+# |c3| <= 1e-4 (|c2| + |c1| + |c0|) for the scaled (c3, c2 / 3, c1 / 3, c0 / 2) as one dot product >= 0
+_FLAT_WEIGHTS = np.array([-1.0, 3e-4, 3e-4, 2e-4])
 
 
 @dataclass(frozen=True)
@@ -122,12 +124,16 @@ class BatchEvaluator:
         # candidates (2 = velocity, acceleration; 4; J, P): the roots of the next derivative (a superset
         # of them, all inside [0, 1]); the quintic's end values are the cubics' maxima (``_ends``)
         s = np.empty((2, 4, J, P))
-        unit_cubic_candidates(*co[10:14], scaled=True, out=s[0])
         b2, g2, g0 = co[15], co[14], co[16]  # jerk / 2 = g2 s² + 2 b2 s + g0, cancellation-free roots
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            unit_cubic_closed_form(*co[10:14], out=s[0])
             half = -(b2 + np.copysign(np.sqrt(b2 * b2 - g2 * g0), b2))
             np.divide(half, g2, out=s[1, 0])
             np.divide(g0, half, out=s[1, 1])  # NaN / inf where absent: clipped into [0, 1]
+        # nearly quadratic accelerations (see unit_cubic_candidates): |c3| <= 1e-4 sum|c|, in one matmul
+        flat = (_FLAT_WEIGHTS @ np.abs(co[10:14]).reshape(4, -1)).reshape(J, P) >= 0.0
+        if flat.any():
+            replace_nearly_quadratic(flat, *co[10:14], out=s[0])
         s[1, 2:] = 0.0
         np.fmin(np.fmax(s[1, :2], 0.0, out=s[1, :2]), 1.0, out=s[1, :2])
         h = co[:10].reshape(5, 2, 1, J, P)  # (power, v / a, 1, J, P)

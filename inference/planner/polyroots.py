@@ -172,35 +172,46 @@ def unit_cubic_candidates(
     if out is None:
         out = np.empty((4,) + np.shape(c0))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        inv = 1.0 / a
-        A3 = b3 * inv  # c2 / 3 c3
-        B3 = c3_ * inv  # c1 / 3 c3
-        A3sq = A3 * A3
-        p3 = B3 - A3sq  # p / 3 of the depressed cubic y³ + p y + q
-        hq = A3 * (A3sq - 1.5 * B3) + d2 * inv  # q / 2
-        disc = hq * hq + p3 * p3 * p3
-        u = np.cbrt(np.abs(hq) + np.sqrt(disc))  # NaN where three real roots: handled by the clip
-        np.copysign(u, -hq, out=u)
-        np.subtract(u - p3 / u, A3, out=out[0])
-        P3 = -p3
-        sq = np.sqrt(P3)
-        cos3 = np.fmin(np.fmax(-hq / (P3 * sq), -1.0), 1.0)
-        theta = np.arccos(cos3) * (1.0 / 3.0)
-        mc, ms = (2.0 * sq) * np.cos(theta), (np.sqrt(3.0) * sq) * np.sin(theta)
-        np.subtract(mc, A3, out=out[1])
-        mc *= -0.5
-        mc -= A3
-        np.add(mc, ms, out=out[2])  # m cos(θ − 2π/3)
-        np.subtract(mc, ms, out=out[3])  # m cos(θ + 2π/3)
-    np.fmax(out, 0.0, out=out)
-    np.fmin(out, 1.0, out=out)
+        unit_cubic_closed_form(a, b3, c3_, d2, out)
     flat = np.abs(a) <= near_quadratic * (np.abs(b3) * 3.0 + np.abs(c3_) * 3.0 + np.abs(d2) * 2.0)
     if flat.any():
-        with np.errstate(all="ignore"):
-            seed = cubic_roots(
-                a[flat], 3.0 * b3[flat], 3.0 * c3_[flat], 2.0 * d2[flat], near_quadratic=np.inf
-            )
-        seed = np.fmin(np.fmax(np.moveaxis(seed, -1, 0), 0.0), 1.0)
-        out[:3, flat] = seed
-        out[3, flat] = 0.0
+        replace_nearly_quadratic(flat, a, b3, c3_, d2, out)
     return out
+
+
+def unit_cubic_closed_form(a, b3, c3_, d2, out: np.ndarray) -> np.ndarray:
+    """The closed-form part of ``unit_cubic_candidates`` for (c3, c2 / 3, c1 / 3, c0 / 2), into out (4, ...).
+
+    Raises no floating-point warnings only inside ``np.errstate(divide=, invalid=, over="ignore")``.
+    """
+    inv = 1.0 / a
+    A3 = b3 * inv  # c2 / 3 c3
+    B3 = c3_ * inv  # c1 / 3 c3
+    A3sq = A3 * A3
+    p3 = B3 - A3sq  # p / 3 of the depressed cubic y³ + p y + q
+    hq = A3 * (A3sq - 1.5 * B3) + d2 * inv  # q / 2
+    disc = hq * hq + p3 * p3 * p3
+    u = np.cbrt(np.abs(hq) + np.sqrt(disc))  # NaN where three real roots: handled by the clip
+    np.copysign(u, -hq, out=u)
+    np.subtract(u - p3 / u, A3, out=out[0])
+    P3 = -p3
+    sq = np.sqrt(P3)
+    cos3 = np.fmin(np.fmax(-hq / (P3 * sq), -1.0), 1.0)
+    theta = np.arccos(cos3) * (1.0 / 3.0)
+    mc, ms = (2.0 * sq) * np.cos(theta), (np.sqrt(3.0) * sq) * np.sin(theta)
+    np.subtract(mc, A3, out=out[1])
+    mc *= -0.5
+    mc -= A3
+    np.add(mc, ms, out=out[2])  # m cos(θ − 2π/3)
+    np.subtract(mc, ms, out=out[3])  # m cos(θ + 2π/3)
+    np.fmax(out, 0.0, out=out)
+    np.fmin(out, 1.0, out=out)
+    return out
+
+
+def replace_nearly_quadratic(flat, a, b3, c3_, d2, out: np.ndarray) -> None:
+    """Overwrite the candidates of the ``flat`` (nearly quadratic) elements with ``cubic_roots``'."""
+    with np.errstate(all="ignore"):
+        seed = cubic_roots(a[flat], 3.0 * b3[flat], 3.0 * c3_[flat], 2.0 * d2[flat], near_quadratic=np.inf)
+    out[:3, flat] = np.fmin(np.fmax(np.moveaxis(seed, -1, 0), 0.0), 1.0)
+    out[3, flat] = 0.0
