@@ -64,8 +64,12 @@ def cubic_roots(c3, c2, c1, c0, near_quadratic: float = 1e-3) -> np.ndarray:
     loses the finite roots to cancellation, so the quadratic's roots seed three Newton steps instead
     and the third entry holds the quadratic's vertex: two nearby cubic roots born from a near-double
     quadratic root lie next to it. (So the third entry is then a critical-point candidate, which is
-    all the extremum search needs.) Plain ufuncs only: it runs on every PSO iteration.
+    all the extremum search needs.) Where c3 is exactly 0 everywhere (the derivative of a cubic, or
+    a padded lower degree) the quadratic's roots are the roots and the closed form is skipped.
     """
+    c3, c2, c1, c0 = (np.asarray(x, dtype=float) for x in (c3, c2, c1, c0))
+    if not np.any(c3):
+        return _quadratic_seed(c2, c1, c0, np.empty(np.shape(c0) + (3,)))
     scale = np.abs(c3) + np.abs(c2) + np.abs(c1) + np.abs(c0) + 1e-300
     is_cubic = np.abs(c3) >= near_quadratic * scale
     a = np.where(is_cubic, c3, 1.0)
@@ -87,12 +91,18 @@ def cubic_roots(c3, c2, c1, c0, near_quadratic: float = 1e-3) -> np.ndarray:
     roots[..., 1] = np.where(three, m * np.cos(theta - 2.0 * np.pi / 3.0), np.nan) - A3
     roots[..., 2] = np.where(three, m * np.cos(theta + 2.0 * np.pi / 3.0), np.nan) - A3
     if not np.all(is_cubic):
-        seed = np.empty_like(roots)
-        seed[..., :2] = _newton((c3, c2, c1, c0), quadratic_roots(c2, c1, c0), 3)
-        c2_safe = np.where(c2 == 0, np.inf, c2)
-        seed[..., 2] = -c1 / (2.0 * c2_safe)
+        seed = _quadratic_seed(c2, c1, c0, np.empty_like(roots))
+        if np.any((c3 != 0) & ~is_cubic):  # a small but non-zero c3: polish the quadratic's roots
+            seed[..., :2] = _newton((c3, c2, c1, c0), seed[..., :2], 3)
         roots = np.where(is_cubic[..., None], roots, seed)
     return roots
+
+
+def _quadratic_seed(c2, c1, c0, out: np.ndarray) -> np.ndarray:
+    """(..., 3): the quadratic's two roots and its vertex (see ``cubic_roots``)."""
+    out[..., :2] = quadratic_roots(c2, c1, c0)
+    out[..., 2] = -c1 / (2.0 * np.where(c2 == 0, np.inf, c2))
+    return out
 
 
 def _candidates(roots: np.ndarray) -> np.ndarray:
