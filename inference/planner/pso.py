@@ -1,9 +1,10 @@
 """Standard particle swarm optimisation of the 3-5-3 segment times (the paper's comparator).
 
 Constant inertia w and c1 = c2 (defaults: Clerc's constriction-equivalent 0.729 / 1.49445). The swarm is
-vectorised: each iteration moves all particles with numpy and evaluates them with one batched 14 × 14
-solve (``BatchEvaluator``). ``ImprovedPSO`` (ipso.py) overrides the schedule, initialisation and the
-chaotic perturbation hook.
+vectorised: each iteration moves all particles with numpy (in place) and evaluates them with one batched
+call of ``BatchEvaluator`` (the 14 × 14 system in closed form, one small matmul for all particles and
+joints, exact root-based maxima). ``ImprovedPSO`` (ipso.py) overrides the schedule, initialisation and
+the chaotic perturbation hook.
 
 Constraint handling (``constraint``):
   - ``penalty``: fitness T + penalty_weight · max(0, k − 1), the constrained problem with an exact

@@ -4,7 +4,11 @@ Per joint, a cubic h1, a quintic h2 and a cubic h3, each in its local time τ �
 the four points θ0 (start), θ1 (lift-off), θ2 (set-down), θ3 (goal) with zero velocity and
 acceleration at start and goal and position, velocity and acceleration continuous at θ1 and θ2:
 14 unknowns per joint. The 14 × 14 matrix depends only on (t1, t2, t3), so one batched
-``np.linalg.solve`` with a (14, n_joints) right-hand side serves all joints of all particles.
+``np.linalg.solve`` with a (14, n_joints) right-hand side serves all joints of all particles
+(``solve_coefficients``). Solved by elimination the system has a closed form
+(``closed_form_coefficients``, used by trajectories and the optimisers' evaluator; the tests check
+it against the solve): the cubics are fixed by the waypoints and the quintic is a Hermite quintic
+whose coefficients are linear in (1, t2/t1, (t2/t1)², t2/t3, (t2/t3)²).
 
 Coefficients are stored per segment in normalised time s = τ / t_i (c_k = a_k t_i^k). In s the
 shape of the path does not change when all durations are multiplied by k; velocity scales by 1/k
