@@ -177,7 +177,8 @@ def assemble_masks(
     mask = sigmoid(coeffs @ proto), sampled bilinearly at each original pixel's position in the
     letterboxed input (this removes the padding and undoes the resize in one interpolation, like
     upsampling to the input then ``scale_image``), cropped to the box, thresholded at ``threshold``.
-    Only the box region of each mask is interpolated, so cost grows with box area, not with n × H0 × W0.
+    Only the box region of each mask is computed (coefficients x the proto window under the box) and
+    interpolated, so cost grows with box area, not with n × H0 × W0.
     ``proto`` (nm, h, w); ``coeffs`` (n, nm); ``boxes_xyxy`` (n, 4) in input pixels.
     """
     h0, w0 = orig_shape
@@ -189,8 +190,8 @@ def assemble_masks(
     if coeffs.shape[1] != nm:
         raise ValueError(f"coeffs have {coeffs.shape[1]} columns but proto has {nm} channels")
     sx, sy = input_shape[1] / pw, input_shape[0] / ph  # input pixels per proto pixel (4)
-    logits = (coeffs.astype(np.float32) @ proto.reshape(nm, -1).astype(np.float32)).reshape(n, ph, pw)
-    probs = 1.0 / (1.0 + np.exp(-np.clip(logits, -50, 50)))
+    proto = proto.astype(np.float32, copy=False)
+    coeffs = coeffs.astype(np.float32, copy=False)
     boxes = scale_boxes(boxes_xyxy, ratio, pad, orig_shape)
     for k in range(n):
         x1, y1, x2, y2 = boxes[k]
@@ -200,14 +201,21 @@ def assemble_masks(
             continue
         # destination pixel (u, v) of the crop is original pixel (xs + u, ys + v); its centre in
         # input pixels is (xs + u + 0.5) * rw + pad_left, in proto pixels that / sx - 0.5.
-        m = np.array(
-            [
-                [ratio[0] / sx, 0.0, ((xs + 0.5) * ratio[0] + pad[0]) / sx - 0.5],
-                [0.0, ratio[1] / sy, ((ys + 0.5) * ratio[1] + pad[1]) / sy - 0.5],
-            ]
+        tx = ((xs + 0.5) * ratio[0] + pad[0]) / sx - 0.5
+        ty = ((ys + 0.5) * ratio[1] + pad[1]) / sy - 0.5
+        # only the proto window the bilinear samples touch: floor(first) .. floor(last) + 1
+        last_x, last_y = tx + (xe - xs - 1) * ratio[0] / sx, ty + (ye - ys - 1) * ratio[1] / sy
+        px0, py0 = min(max(0, math.floor(tx)), pw - 1), min(max(0, math.floor(ty)), ph - 1)
+        px1, py1 = (
+            max(min(pw, math.floor(last_x) + 2), px0 + 1),
+            max(min(ph, math.floor(last_y) + 2), py0 + 1),
         )
+        window = proto[:, py0:py1, px0:px1]
+        logits = np.einsum("c,chw->hw", coeffs[k], window)  # no BLAS threads for a few thousand pixels
+        probs = 1.0 / (1.0 + np.exp(-np.clip(logits, -50, 50)))
+        m = np.array([[ratio[0] / sx, 0.0, tx - px0], [0.0, ratio[1] / sy, ty - py0]])
         crop = cv2.warpAffine(
-            probs[k],
+            probs,
             m,
             (xe - xs, ye - ys),
             flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
