@@ -58,7 +58,7 @@ class SuperResolutionModule(ExportableModule):
         self,
         net: DictConfig,
         scale: int = 2,
-        channels: str = "y",
+        channels: str = "rgb",
         residual: bool = True,
         loss: str = "l1",
         lr: float = 1e-3,

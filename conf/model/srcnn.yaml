@@ -1,5 +1,5 @@
 # @package _global_
-# Improved SRCNN (paper Fig. 3b): python -m training model=srcnn [model.channels=rgb] [model.net.d=32]
+# Improved SRCNN (paper Fig. 3b): python -m training model=srcnn [experiment=sr_cpu] [model.channels=y] [model.net.d=32]
 defaults:
   - override /data: sr_pairs
 
@@ -11,7 +11,9 @@ model:
     s: 12              # shrinking / mapping filters (paper)
     m: 4               # number of 3x3 mapping layers (paper)
   scale: 2             # k, the deconvolution stride = upscaling factor (paper)
-  channels: y          # y (paper: c = 1, chroma bicubic) | rgb; y measured better, see the issue-4 closing note
+  # y (paper: c = 1, chroma bicubic) | rgb. rgb measured better: data/synth/dev, 300 steps each, same recipe,
+  # val PSNR-Y gain over bicubic +0.68 dB (rgb) vs +0.26 dB (y) (issue 4 closing note)
+  channels: rgb
   residual: true       # not in the paper: predict HR - bicubic(LR) (same layers); false = the paper's output
   loss: l1             # l1 | mse
   lr: 1.0e-3           # Adam

@@ -10,7 +10,7 @@ model:
     n1: 64
     n2: 32
   scale: 2
-  channels: y
+  channels: rgb        # as the improved model (conf/model/srcnn.yaml), so both are compared on the same input
   residual: true       # not in the paper: predict HR - bicubic(LR) (same layers); false = the paper's output
   loss: l1
   lr: 1.0e-3

@@ -113,7 +113,7 @@ def crop_figure(rows: list[dict], scale: int, size: int, path: Path) -> Path:
             ax.imshow(img[y : y + size_, x : x + size_], interpolation="nearest")
             title = name
             if name in row["outputs"]:
-                title += f"\n{psnr_ssim_y(img, hr, scale)[0]:.2f} dB"
+                title += f"\n{psnr_ssim_y(img, hr, scale)[0]:.2f} dB (whole image)"
             ax.set_title(title, fontsize=8)
             ax.axis("off")
     fig.tight_layout()
