@@ -5,6 +5,9 @@ from __future__ import annotations
 import os
 import sys
 
+# before torch loads: spinning OpenMP workers run ~10x slower on a busy 2-core machine
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 import hydra
 from omegaconf import DictConfig
 

@@ -48,7 +48,7 @@ class SegmentationModule(ExportableModule):
         val: DictConfig | dict | None = None,
         classes: list[str] | None = None,
         imgsz: int = 640,
-        export_size: tuple[int, int] = (480, 640),
+        export_size: tuple[int, int] | None = None,
         export_name: str = "yolo_easb",
         log_samples: int = 4,
         monitor: str = "val/mask_map50",
@@ -62,7 +62,8 @@ class SegmentationModule(ExportableModule):
             {
                 "net": _plain(net), "loss": _plain(loss), "optim": _plain(optim), "ema": _plain(ema),
                 "val": _plain(val), "classes": classes, "imgsz": int(imgsz),
-                "export_size": [int(x) for x in export_size], "export_name": str(export_name),
+                "export_size": None if export_size is None else [int(x) for x in export_size],
+                "export_name": str(export_name),
                 "log_samples": int(log_samples), "monitor": str(monitor), "monitor_mode": str(monitor_mode),
             }
         )  # fmt: skip
@@ -336,13 +337,21 @@ class SegmentationModule(ExportableModule):
         self.best_metrics = checkpoint.get("seg_best_metrics", {})
         self.data_version = checkpoint.get("seg_data_version", "")
 
+    def export_hw(self, camera_hw: tuple[int, int] = (480, 640)) -> tuple[int, int]:
+        """ONNX input (H, W): ``export_size`` if set, else the rectangular letterbox of the camera frame at the
+        training ``imgsz`` (256x320 for imgsz 320), so the deployed model sees objects at the trained scale."""
+        if self.hparams.get("export_size"):
+            return tuple(int(x) for x in self.hparams.export_size)
+        r = int(self.hparams.imgsz) / max(camera_hw)
+        return tuple(int(math.ceil(round(d * r) / 32) * 32) for d in camera_hw)
+
     def export_onnx(self, out_dir: Path, name: str) -> dict:
         """EMA network -> ``out_dir/name.onnx`` (input "images" (B,3,H,W) RGB/255 letterboxed; outputs
         "pred" (B, N, 5+nc+nm) decoded, "proto" (B, nm, H/4, W/4)); returns the model card."""
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         model = copy.deepcopy(self.ema_model).cpu().eval()
-        h, w = (int(x) for x in self.hparams.export_size)
+        h, w = self.export_hw()
         path = out_dir / f"{name}.onnx"
         with contextlib.redirect_stdout(io.StringIO()), torch.no_grad():
             torch.onnx.export(
