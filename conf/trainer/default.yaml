@@ -11,5 +11,3 @@ deterministic: false
 enable_progress_bar: true
 num_sanity_val_steps: 0
 gradient_clip_val: null
-fast_dev_run: false
-max_time: null
