@@ -13,7 +13,6 @@ for the first test images) and the same as ``overlays.rrd`` (rerun), and the exp
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 import warnings
@@ -51,12 +50,6 @@ def as_list(value) -> list[str]:
     return [str(value)]
 
 
-def rect_shape(orig_hw: tuple[int, int], imgsz: int, stride: int = 32) -> tuple[int, int]:
-    """The rectangular letterbox shape (h, w) of an ``orig_hw`` image whose longest side becomes ``imgsz``."""
-    r = imgsz / max(orig_hw)
-    return tuple(int(math.ceil(round(d * r) / stride) * stride) for d in orig_hw)
-
-
 def export_checkpoint(
     path: Path, out_dir: Path, input_hw: tuple[int, int] | None, orig_hw: tuple[int, int]
 ) -> Path:
@@ -67,8 +60,9 @@ def export_checkpoint(
 
     module = load_module(path)
     if input_hw is None:
-        input_hw = rect_shape(orig_hw, int(getattr(module, "imgsz", 640)))
-    module.hparams.export_size = tuple(int(v) for v in input_hw)
+        module.hparams.export_size = None  # the module's own default: the training letterbox of orig_hw
+        input_hw = module.export_hw(tuple(orig_hw))
+    module.hparams.export_size = [int(v) for v in input_hw]
     name = f"{path.parent.parent.name}_{path.stem}" if path.parent.name == "checkpoints" else path.stem
     name = name.replace("=", "-")
     out_dir.mkdir(parents=True, exist_ok=True)
