@@ -13,6 +13,7 @@ keep the ground truth at the original resolution as COCO RLEs, for pycocotools.
 from __future__ import annotations
 
 import hashlib
+import multiprocessing as mp
 import random
 import warnings
 from dataclasses import dataclass, field
@@ -104,11 +105,26 @@ def load_scene(json_path: Path, classes: list[str], imgsz: int, keep_rles: bool)
 class SegDataset(Dataset):
     """Items: image (3, S, S) uint8 tensor, masks (N, S, S) bool, class_ids (N,), boxes (N, 4) xyxy, meta."""
 
-    def __init__(self, records: list[SceneRecord], imgsz: int, augment: bool, aug: dict | None = None):
+    def __init__(
+        self,
+        records: list[SceneRecord],
+        imgsz: int,
+        augment: bool,
+        aug: dict | None = None,
+        mosaic_open=None,
+    ):
         self.records, self.imgsz, self.augment = records, imgsz, augment
         self.aug = dict(aug or {})
         self.transform = build_transform(imgsz, augment, **self.aug)
-        self.mosaic = augment and self.aug.get("mosaic", 1.0) > 0
+        self.transform_single = build_transform(imgsz, augment, **{**self.aug, "mosaic": 0.0})
+        self.use_mosaic = augment and self.aug.get("mosaic", 1.0) > 0
+        # A shared flag (multiprocessing.Value) that the main process clears to close mosaic for the last
+        # epochs; forked (persistent) loader workers see the change without being restarted.
+        self.mosaic_open = mosaic_open
+
+    @property
+    def mosaic(self) -> bool:
+        return self.use_mosaic and (self.mosaic_open is None or bool(self.mosaic_open.value))
 
     def __len__(self) -> int:
         return len(self.records)
@@ -118,7 +134,7 @@ class SegDataset(Dataset):
         others = (
             [self.records[j].sample for j in random.choices(range(len(self)), k=3)] if self.mosaic else None
         )
-        out = apply_transform(self.transform, rec.sample, others)
+        out = apply_transform(self.transform if others else self.transform_single, rec.sample, others)
         h0, w0 = rec.orig_hw
         r = self.imgsz / max(h0, w0)
         pad = ((self.imgsz - round(w0 * r)) / 2, (self.imgsz - round(h0 * r)) / 2)
@@ -183,6 +199,7 @@ class SegDataModule(L.LightningDataModule):
         self.limit_scenes = limit_scenes
         self.aug = dict(aug or {})
         self.records: dict[str, list[SceneRecord]] = {}
+        self.mosaic_open = mp.Value("b", 1, lock=False)
         if self.imgsz % 32:
             from datasets.errors import ConfigError
 
@@ -216,8 +233,20 @@ class SegDataModule(L.LightningDataModule):
         if not self.records["val"]:
             self.records["val"] = self.records["train"][: max(1, len(self.records["train"]) // 5)]
 
+    def close_mosaic(self) -> bool:
+        """Turn mosaic off for the rest of training (ultralytics' ``close_mosaic``); False if it was not on."""
+        was_open = bool(self.mosaic_open.value) and self.aug.get("mosaic", 1.0) > 0
+        self.mosaic_open.value = 0
+        return was_open
+
     def _loader(self, split: str, train: bool) -> DataLoader:
-        ds = SegDataset(self.records[split] or self.records["val"], self.imgsz, augment=train, aug=self.aug)
+        ds = SegDataset(
+            self.records[split] or self.records["val"],
+            self.imgsz,
+            augment=train,
+            aug=self.aug,
+            mosaic_open=self.mosaic_open if train else None,
+        )
         return DataLoader(
             ds,
             batch_size=self.batch_size,

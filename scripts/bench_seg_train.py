@@ -71,6 +71,9 @@ def bench(variant: str, args) -> float:
     spp, neck = VARIANTS[variant]
     torch.manual_seed(0)
     net = YoloSeg(nc=10, scale=args.scale, spp=spp, neck=neck).train()
+    if args.channels_last:
+        net = net.to(memory_format=torch.channels_last)
+    model = torch.compile(net) if args.compile else net
     loss_fn = YoloSegLoss(net.anchors, net.strides, 10, 32, args.imgsz)
     opt = torch.optim.SGD(net.parameters(), lr=1e-3, momentum=0.937, nesterov=True)
     ema = ModelEMA(net)
@@ -85,7 +88,9 @@ def bench(variant: str, args) -> float:
     for it in range(args.warmup + args.iters):
         images, targets, masks = next(source)
         t0 = time.perf_counter()
-        preds, proto = net(images)
+        if args.channels_last:
+            images = images.contiguous(memory_format=torch.channels_last)
+        preds, proto = model(images)
         loss, _ = loss_fn(preds, proto, targets, masks)
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -93,6 +98,18 @@ def bench(variant: str, args) -> float:
         ema.update(net)
         if it >= args.warmup:
             times.append(time.perf_counter() - t0)
+    if args.profile:
+        from torch.profiler import ProfilerActivity, profile
+
+        with profile(activities=[ProfilerActivity.CPU]) as prof:
+            images, targets, masks = next(source)
+            preds, proto = model(images)
+            loss, _ = loss_fn(preds, proto, targets, masks)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            ema.update(net)
+        print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=25))
     ips = args.batch * len(times) / sum(times)
     load = os.getloadavg()
     print(
@@ -117,6 +134,9 @@ def main() -> None:
         "--data", default=None, help="scene root: time real augmented batches (data loading included)"
     )
     p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--channels-last", action="store_true", help="NHWC weights and inputs (oneDNN)")
+    p.add_argument("--compile", action="store_true", help="torch.compile the network (inductor, C++ on CPU)")
+    p.add_argument("--profile", action="store_true", help="print the top ops of one step (torch.profiler)")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     for v in args.variants:

@@ -231,3 +231,22 @@ def test_augmentation_keeps_masks_boxes_and_keypoints_together():
             assert m[
                 max(yi - 2, 0) : yi + 3, max(xi - 2, 0) : xi + 3
             ].any()  # the keypoint stays on its instance
+
+
+def test_close_mosaic_reaches_persistent_workers(tiny_root):
+    """After close_mosaic() the (forked, persistent) worker builds single-scene images: <= 3 instances each."""
+    torch.manual_seed(0)
+    dm = SegDataModule(root=str(tiny_root), imgsz=128, batch_size=4, num_workers=1, aug={"mosaic": 1.0})
+    dm.setup("fit")
+    loader = dm.train_dataloader()
+
+    def max_instances_per_image() -> int:
+        counts = [0]
+        for _ in range(3):
+            for batch in loader:
+                counts += torch.bincount(batch["targets"][:, 0].long()).tolist()
+        return max(counts)
+
+    assert max_instances_per_image() > 3  # mosaic tiles 4 scenes of 3 drugs each
+    assert dm.close_mosaic() and not dm.close_mosaic()
+    assert max_instances_per_image() <= 3

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from lightning.pytorch.callbacks import Callback
+from lightning.pytorch.utilities import rank_zero_info
 
 
 def plot_metrics_csv(csv_path: Path, png_path: Path) -> Path | None:
@@ -79,3 +80,32 @@ class RunSummary(Callback):
             "=" * 72,
         ]
         print("\n".join(lines))
+
+
+class CloseMosaic(Callback):
+    """Turn mosaic off for the last ``last_fraction`` of training (ultralytics' ``close_mosaic``, 10 of its
+    default 100 epochs), so the final epochs see whole single scenes as validation and deployment do.
+
+    "Last fraction" is measured with the module's ``progress(epoch)`` when it has one (epochs or the
+    ``max_time`` budget, whichever is further along), else by epochs. 0 disables it.
+    """
+
+    def __init__(self, last_fraction: float = 0.1):
+        self.last_fraction = float(last_fraction)
+        self.closed = False
+
+    def on_train_epoch_start(self, trainer, pl_module) -> None:
+        if self.closed or self.last_fraction <= 0:
+            return
+        dm = getattr(trainer, "datamodule", None)
+        if dm is None or not hasattr(dm, "close_mosaic"):
+            return
+        epoch = trainer.current_epoch
+        if hasattr(pl_module, "progress"):
+            done = pl_module.progress(epoch)
+        else:
+            done = epoch / max(int(trainer.max_epochs or 1), 1)
+        if done >= 1.0 - self.last_fraction:
+            self.closed = True
+            if dm.close_mosaic():
+                rank_zero_info(f"close_mosaic: mosaic off from epoch {epoch} ({done:.0%} of the run done)")

@@ -22,3 +22,6 @@ run_summary:
   output_dir: ${paths.output_dir}
   monitor: ${model.monitor}
   mode: ${model.monitor_mode}
+close_mosaic:              # no-op for data modules without mosaic (super-resolution)
+  _target_: training.callbacks.CloseMosaic
+  last_fraction: 0.1       # ultralytics close_mosaic=10 of 100 epochs

@@ -7,6 +7,7 @@ defaults:
 
 torch_threads: 2
 data:
+  root: ${paths.data_dir}/synth/v2   # 3000 scenes (2100/600/300): python -m sim_datagen out=data/synth/v2 n_scenes=3000
   imgsz: 320
   batch_size: 8
   num_workers: 1
@@ -22,10 +23,13 @@ model:
     lr0: 7.14e-4
     momentum: 0.9
     nbs: 16
+    warmup_epochs: 1.0     # 262 iterations of 2100 scenes (YOLOv5's 3 epochs were sized for 600 scenes)
+  compile: true            # measured 12.1 -> 14.2 img/s (YOLO-EASB-n, with channels_last)
+  channels_last: true
   val:
     max_det: 100           # COCO's own maxDets; keeps per-epoch validation cheap on 2 cores (YOLOv5 uses 300)
 trainer:
-  max_epochs: 120          # ~12 img/s x 80 min / 420 train scenes on an idle 2-core machine
+  max_epochs: 30           # ~14 img/s x 80 min / 2100 train scenes on an idle 2-core machine
   max_time: "00:01:20:00"  # + decoding and the final test pass: <= 90 min
   check_val_every_n_epoch: 3
   log_every_n_steps: 10

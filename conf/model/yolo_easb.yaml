@@ -53,3 +53,5 @@ model:
   log_samples: 4
   monitor: val/mask_map50
   monitor_mode: max
+  compile: false           # torch.compile the training forward (inductor): +12% img/s on 2 CPU cores after ~60 s
+  channels_last: false     # NHWC weights/inputs for oneDNN: +5% img/s on CPU
