@@ -227,11 +227,24 @@ class SegDataModule(L.LightningDataModule):
             if self.limit_scenes:
                 paths = paths[: int(self.limit_scenes)]
             self.records[split] = [
-                load_scene(p, self.classes, self.imgsz, keep_rles=split != "train")
+                self._decode(p, keep_rles=split != "train")
                 for p in tqdm(paths, desc=f"decode {split}", unit="scene", disable=None, leave=False)
             ]
         if not self.records["val"]:
             self.records["val"] = self.records["train"][: max(1, len(self.records["train"]) // 5)]
+
+    # Decoded scenes shared by the data modules of one process, when a caller that trains many runs on the same
+    # data (the ablation report) turns it on; keyed by file, its mtime, classes, imgsz and whether RLEs are kept.
+    keep_decoded: bool = False
+    _decoded: dict = {}
+
+    def _decode(self, path: Path, keep_rles: bool) -> SceneRecord:
+        if not SegDataModule.keep_decoded:
+            return load_scene(path, self.classes, self.imgsz, keep_rles=keep_rles)
+        key = (str(Path(path).resolve()), Path(path).stat().st_mtime_ns, tuple(self.classes), self.imgsz, keep_rles)
+        if key not in SegDataModule._decoded:
+            SegDataModule._decoded[key] = load_scene(path, self.classes, self.imgsz, keep_rles=keep_rles)
+        return SegDataModule._decoded[key]
 
     def close_mosaic(self) -> bool:
         """Turn mosaic off for the rest of training (ultralytics' ``close_mosaic``); False if it was not on."""

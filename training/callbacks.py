@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+import time
 from pathlib import Path
 
 from lightning.pytorch.callbacks import Callback
@@ -49,13 +50,48 @@ def plot_metrics_csv(csv_path: Path, png_path: Path) -> Path | None:
     return png_path
 
 
+def _batch_len(batch) -> int:
+    """Samples in a batch: the first tensor of a dict (``images`` preferred) or of a tuple/list."""
+    if isinstance(batch, dict):
+        first = batch.get("images", next((v for v in batch.values() if hasattr(v, "shape")), None))
+    elif isinstance(batch, (list, tuple)) and batch:
+        first = batch[0]
+    else:
+        first = batch
+    return int(first.shape[0]) if hasattr(first, "shape") else 0
+
+
 class RunSummary(Callback):
-    """At the end of fit: write ``results.png`` from ``metrics.csv`` and print where everything is."""
+    """At the end of fit: write ``results.png`` from ``metrics.csv`` and print where everything is.
+
+    Also measures training throughput: images per second of the training batches, data loading included and
+    validation excluded, logged per epoch as ``train/img_per_s`` and printed for the whole run.
+    """
 
     def __init__(self, output_dir: str, monitor: str | None = None, mode: str = "max"):
         self.output_dir = Path(output_dir)
         self.monitor = monitor
         self.mode = mode
+        self.images = self.seconds = 0.0
+        self._epoch_images = self._epoch_seconds = 0.0
+        self._t = None
+
+    def on_train_epoch_start(self, trainer, pl_module) -> None:
+        self._t = time.perf_counter()
+        self._epoch_images = self._epoch_seconds = 0.0
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
+        now = time.perf_counter()
+        if self._t is not None and trainer.current_epoch + batch_idx > 0:  # the first batch carries warm-up
+            self._epoch_images += _batch_len(batch)
+            self._epoch_seconds += now - self._t
+        self._t = now
+
+    def on_train_epoch_end(self, trainer, pl_module) -> None:
+        self.images += self._epoch_images
+        self.seconds += self._epoch_seconds
+        if self._epoch_seconds > 0:
+            pl_module.log("train/img_per_s", self._epoch_images / self._epoch_seconds, on_epoch=True)
 
     def on_fit_end(self, trainer, pl_module) -> None:
         if trainer.global_rank != 0 or trainer.sanity_checking:
@@ -70,6 +106,11 @@ class RunSummary(Callback):
             f"run folder     : {self.output_dir}",
             f"epochs, steps  : {trainer.current_epoch}, {trainer.global_step}",
         ]
+        if self.seconds > 0:
+            lines.append(
+                f"train speed    : {self.images / self.seconds:.2f} img/s ({int(self.images)} images, "
+                f"data loading included, validation excluded)"
+            )
         if self.monitor:
             lines.append(f"best {self.monitor:<9}: {float(score):.4f}" if score is not None else f"best {self.monitor}: n/a")
         lines += [

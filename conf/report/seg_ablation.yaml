@@ -7,12 +7,18 @@ variants:                 # row name -> training overrides (keys of conf/model/y
   YOLOv5+BiFPNC: [model=yolov5_seg, model.net.neck=bifpnc]
   YOLO-EASB: [model=yolo_easb]
 seeds: [0, 1]
-budget: [experiment=seg_cpu]          # shared by every run (the CPU recipe: n scale, imgsz 320, 60 epochs)
+# Shared by every run: the CPU recipe (n scale, imgsz 320, AdamW, compiled forward) for a fixed 2 epochs of the
+# 2100 training scenes of data/synth/v2 (4200 images, ~6 min per run on 2 cores), validated once at the end.
+# A fixed epoch count, not a time budget, so a slower variant is not handed fewer updates.
+# Two seeds at once on a 2-core machine (the runs are cached per variant/seed, so both share one report_dir):
+#   python -m evaluation report=seg_ablation report.seeds=[0] torch_threads=1 report_dir=R &
+#   python -m evaluation report=seg_ablation report.seeds=[1] torch_threads=1 report_dir=R; then report.seeds=[0,1]
+budget: [experiment=seg_cpu, trainer.max_epochs=2, trainer.max_time=null, trainer.check_val_every_n_epoch=2]
 quick: false                          # true: quick_budget instead, a CPU smoke of the whole study
 quick_budget: [experiment=seg_smoke, trainer.max_epochs=2, data.limit_scenes=16]
 runs_from: null                       # a folder of finished Hydra runs to score instead of training
 eval:                                 # how each best checkpoint is scored (as report=segmentation)
-  data_root: ${paths.data_dir}/synth/v1
+  data_root: ${paths.data_dir}/synth/v2
   split: test
   val_fraction: 0.2
   test_fraction: 0.1

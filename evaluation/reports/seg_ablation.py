@@ -254,6 +254,9 @@ def run(cfg: DictConfig) -> Path:
     if not samples:
         raise DataError(f"none of the {len(bad)} {rc.eval.split} files of {rc.eval.data_root} loaded")
     per_run: dict[str, list[dict]] = {}
+    from datasets.seg_data import SegDataModule
+
+    SegDataModule.keep_decoded = True  # every run trains on the same scenes: decode them once
     if rc.runs_from:
         for name, seed, run_dir in finished_runs(Path(str(rc.runs_from))):
             cache = report_dir / "runs" / f"{slug(name)}_s{seed}" / "eval.json"
@@ -268,8 +271,10 @@ def run(cfg: DictConfig) -> Path:
                 if not cache.exists():
                     print(f"== training {name} seed {seed} -> {run_dir}")
                     same_data = [f"data.root={rc.eval.data_root}"]  # train on the data set that is scored
+                    threads = [f"torch_threads={cfg.torch_threads}"] if cfg.get("torch_threads") else []
                     ckpt = train_run(
-                        [*map(str, overrides), *budget, *same_data, f"seed={seed}", "test=false"], run_dir
+                        [*map(str, overrides), *budget, *same_data, *threads, f"seed={seed}", "test=false"],
+                        run_dir,
                     )
                 else:
                     ckpt = Path(json.loads(cache.read_text())["checkpoint"])
