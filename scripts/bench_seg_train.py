@@ -84,10 +84,7 @@ def bench(variant: str, args) -> float:
         fixed = [synthetic_batch(args.batch, args.imgsz, 10, g) for _ in range(2)]
         source = (fixed[i % 2] for i in range(10**9))
     n_params = sum(p.numel() for p in net.parameters()) / 1e6
-    times = []
-    for it in range(args.warmup + args.iters):
-        images, targets, masks = next(source)
-        t0 = time.perf_counter()
+    def step(images, targets, masks) -> None:
         if args.channels_last:
             images = images.contiguous(memory_format=torch.channels_last)
         preds, proto = model(images)
@@ -96,19 +93,19 @@ def bench(variant: str, args) -> float:
         loss.backward()
         opt.step()
         ema.update(net)
+
+    times = []
+    for it in range(args.warmup + args.iters):
+        batch = next(source)
+        t0 = time.perf_counter()
+        step(*batch)
         if it >= args.warmup:
             times.append(time.perf_counter() - t0)
     if args.profile:
         from torch.profiler import ProfilerActivity, profile
 
         with profile(activities=[ProfilerActivity.CPU]) as prof:
-            images, targets, masks = next(source)
-            preds, proto = model(images)
-            loss, _ = loss_fn(preds, proto, targets, masks)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            ema.update(net)
+            step(*next(source))
         print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=25))
     ips = args.batch * len(times) / sum(times)
     load = os.getloadavg()
