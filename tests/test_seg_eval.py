@@ -183,7 +183,7 @@ def test_report_runs_end_to_end_from_a_checkpoint(tmp_path):
     )
     assert "| YOLOv5 (n) |" in text and "Mask mAP50-95/% per class" in text
     card = json.loads((tmp_path / "report" / "models" / "run_best-000.json").read_text())
-    assert card["input_size"] == [128, 160]  # rectangular letterbox of 320x240 at the training imgsz 160
+    assert card["input_size"] == [160, 160]  # the square letterbox at the training imgsz 160 (what training tested at)
     metrics = json.loads((tmp_path / "report" / "metrics.json").read_text())["rows"][0]
     assert metrics["n_images"] == 3 and sum(metrics["n_gt"]) == 9
     assert 0.0 <= metrics["map50"] <= 1.0 and metrics["map"] <= metrics["map50"] + 1e-9

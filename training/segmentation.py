@@ -356,12 +356,14 @@ class SegmentationModule(ExportableModule):
         self.data_version = checkpoint.get("seg_data_version", "")
 
     def export_hw(self, camera_hw: tuple[int, int] = (480, 640)) -> tuple[int, int]:
-        """ONNX input (H, W): ``export_size`` if set, else the rectangular letterbox of the camera frame at the
-        training ``imgsz`` (256x320 for imgsz 320), so the deployed model sees objects at the trained scale."""
+        """ONNX input (H, W): ``export_size`` if set, else the square ``imgsz`` letterbox that training
+        validated and tested at (the data loader pads every scene to imgsz x imgsz), so the deployed model sees
+        objects at the trained scale and with the padding it was trained with. Measured on the 300 test scenes
+        of data/synth/v2 (YOLO-EASB-n, seg_cpu): mask mAP50 0.905 at 320x320 (= torch's own test), 0.897 at the
+        tighter 256x320 letterbox of the 640x480 frame (which is 20% fewer pixels; ``export_size=[256,320]``)."""
         if self.hparams.get("export_size"):
             return tuple(int(x) for x in self.hparams.export_size)
-        r = int(self.hparams.imgsz) / max(camera_hw)
-        return tuple(int(math.ceil(round(d * r) / 32) * 32) for d in camera_hw)
+        return int(self.hparams.imgsz), int(self.hparams.imgsz)
 
     def export_onnx(self, out_dir: Path, name: str) -> dict:
         """EMA network -> ``out_dir/name.onnx`` (input "images" (B,3,H,W) RGB/255 letterboxed; outputs

@@ -48,7 +48,7 @@ model:
     plot_conf: 0.25        # sample predictions drawn to rerun
   classes: ${data.classes}
   imgsz: ${data.imgsz}
-  export_size: null        # ONNX input (H, W); null = letterbox of the 640x480 camera at imgsz (256x320 at 320)
+  export_size: null        # ONNX input (H, W); null = the square imgsz letterbox training tested at
   export_name: yolo_easb
   log_samples: 4
   monitor: val/mask_map50

@@ -54,13 +54,13 @@ def export_checkpoint(
     path: Path, out_dir: Path, input_hw: tuple[int, int] | None, orig_hw: tuple[int, int]
 ) -> Path:
     """Export a Lightning checkpoint to ``out_dir`` (ONNX + card, as ``python -m training.export`` does), at
-    ``input_hw``, or by default at the rectangular letterbox of the checkpoint's training imgsz (as YOLOv5
-    validates: objects keep the scale the network was trained at)."""
+    ``input_hw``, or by default at the module's own export size (the square letterbox of its training imgsz,
+    what its training-time test used: objects keep the scale the network was trained at)."""
     from training.export import load_module  # evaluation may import training; inference never does
 
     module = load_module(path)
     if input_hw is None:
-        module.hparams.export_size = None  # the module's own default: the training letterbox of orig_hw
+        module.hparams.export_size = None  # the module's own default: the training letterbox
         input_hw = module.export_hw(tuple(orig_hw))
     module.hparams.export_size = [int(v) for v in input_hw]
     name = f"{path.parent.parent.name}_{path.stem}" if path.parent.name == "checkpoints" else path.stem
