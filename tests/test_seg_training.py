@@ -165,10 +165,8 @@ def test_two_optimizer_steps_then_export(tiny_root, tmp_path):
     assert 0.0 <= float(trainer.callback_metrics["val/mask_map50"]) <= 1.0
     card = module.export_onnx(tmp_path, "tiny")
     assert (tmp_path / "tiny.onnx").stat().st_size > 100_000
-    assert card["classes"] == list(DEFAULT_CLASS_NAMES) and card["input_size"] == [
-        96,
-        128,
-    ]  # the training letterbox of 640x480 at imgsz 128
+    # the square letterbox at the training imgsz, what the training-time test used
+    assert card["classes"] == list(DEFAULT_CLASS_NAMES) and card["input_size"] == [128, 128]
     assert (
         card["strides"] == [8, 16, 32] and np.array(card["anchors"]).shape == (3, 3, 2) and card["nm"] == 32
     )
