@@ -191,6 +191,17 @@ class SegmentationModule(ExportableModule):
             return max(1, int(np.interp(ni, [0, nw], [1, nominal]).round()))
         return nominal
 
+    def _training_forward(self):
+        """``self.net``, or once per run ``torch.compile(self.net)`` (inductor; measured +12% img/s on 2 CPU
+        cores for YOLO-EASB-n, after ~60 s of compiling). Validation and export use the uncompiled EMA copy."""
+        if self._train_forward is None:
+            # NHWC weights for oneDNN (+5% img/s measured); the parameters stay the same objects
+            if self.channels_last:
+                self.net.to(memory_format=torch.channels_last)
+            # via __dict__: an nn.Module attribute would be registered and duplicated in the state dict
+            self.__dict__["_train_forward"] = torch.compile(self.net) if self.compile else self.net
+        return self._train_forward
+
     def training_step(self, batch: dict, batch_idx: int):
         opt = self.optimizers()
         nb = max(int(self.trainer.num_training_batches), 1)
@@ -332,16 +343,6 @@ class SegmentationModule(ExportableModule):
             rec.log(f"{split}/samples/{i}", rr.Image(overlay))
 
     # --------------------------------------------------------------------------------------- checkpoint/export
-    def _training_forward(self):
-        """``self.net``, or once per run ``torch.compile(self.net)`` (inductor; measured +12% img/s on 2 CPU
-        cores for YOLO-EASB-n, after ~60 s of compiling). Validation and export use the uncompiled EMA copy."""
-        if self._train_forward is None:
-            if self.channels_last:  # NHWC weights for oneDNN (+5% img/s measured); parameters stay the same objects
-                self.net.to(memory_format=torch.channels_last)
-            # via __dict__: an nn.Module attribute would be registered and duplicated in the state dict
-            self.__dict__["_train_forward"] = torch.compile(self.net) if self.compile else self.net
-        return self._train_forward
-
     def on_fit_start(self) -> None:
         dm = getattr(self.trainer, "datamodule", None)
         self.data_version = getattr(dm, "data_version", "") or self.data_version
@@ -355,7 +356,7 @@ class SegmentationModule(ExportableModule):
         self.best_metrics = checkpoint.get("seg_best_metrics", {})
         self.data_version = checkpoint.get("seg_data_version", "")
 
-    def export_hw(self, camera_hw: tuple[int, int] = (480, 640)) -> tuple[int, int]:
+    def export_hw(self) -> tuple[int, int]:
         """ONNX input (H, W): ``export_size`` if set, else the square ``imgsz`` letterbox that training
         validated and tested at (the data loader pads every scene to imgsz x imgsz), so the deployed model sees
         objects at the trained scale and with the padding it was trained with. Measured on the 300 test scenes

@@ -227,8 +227,7 @@ def render(agg: dict[str, dict], rc: DictConfig, budget: list[str], n_images: in
 def score_run(name: str, seed: int, ckpt: Path, samples: list, rc: DictConfig, cache: Path) -> dict:
     if cache.exists():
         return json.loads(cache.read_text())
-    orig_hw = (samples[0].height, samples[0].width)
-    onnx_path = export_checkpoint(ckpt, cache.parent / "onnx", input_hw(rc.eval.imgsz), orig_hw)
+    onnx_path = export_checkpoint(ckpt, cache.parent / "onnx", input_hw(rc.eval.imgsz))
     metrics, _ = evaluate_onnx(onnx_path, samples, rc.eval)
     row = {k: metrics[k] for k in (*METRICS, "per_class_map50", "per_class_map", "class_names", "conf")}
     row.update(variant=name, seed=seed, checkpoint=str(ckpt))

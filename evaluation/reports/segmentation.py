@@ -50,9 +50,7 @@ def as_list(value) -> list[str]:
     return [str(value)]
 
 
-def export_checkpoint(
-    path: Path, out_dir: Path, input_hw: tuple[int, int] | None, orig_hw: tuple[int, int]
-) -> Path:
+def export_checkpoint(path: Path, out_dir: Path, input_hw: tuple[int, int] | None) -> Path:
     """Export a Lightning checkpoint to ``out_dir`` (ONNX + card, as ``python -m training.export`` does), at
     ``input_hw``, or by default at the module's own export size (the square letterbox of its training imgsz,
     what its training-time test used: objects keep the scale the network was trained at)."""
@@ -61,7 +59,7 @@ def export_checkpoint(
     module = load_module(path)
     if input_hw is None:
         module.hparams.export_size = None  # the module's own default: the training letterbox
-        input_hw = module.export_hw(tuple(orig_hw))
+        input_hw = module.export_hw()
     module.hparams.export_size = [int(v) for v in input_hw]
     name = f"{path.parent.parent.name}_{path.stem}" if path.parent.name == "checkpoints" else path.stem
     name = name.replace("=", "-")
@@ -319,11 +317,10 @@ def run(cfg: DictConfig) -> Path:
     samples, bad = load_split(rc, class_names)
     if not samples:
         raise DataError(f"none of the {len(bad)} {rc.split} files loaded:\n" + "\n".join(m for _, m in bad))
-    orig_hw = (samples[0].height, samples[0].width)
     onnx_paths = [
         Path(p).with_suffix(".onnx")
         if Path(p).suffix in (".onnx", ".json")
-        else export_checkpoint(Path(p), report_dir / "models", input_hw(rc.imgsz), orig_hw)
+        else export_checkpoint(Path(p), report_dir / "models", input_hw(rc.imgsz))
         for p in models
     ]
     rows, overlay = [], None
