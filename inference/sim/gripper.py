@@ -239,6 +239,7 @@ def add_gripper(
             axis=[0, sign, 0],
             range=[0.0, p.stroke_m / 2],
             damping=p.finger_damping,
+            solref_limit=[0.004, 1.0],  # the default 0.02 lets the 40 N close squeeze 0.05 kg fingers past 0
         )
         f.add_geom(
             name=f"{name}_finger_{side}_link",
@@ -265,6 +266,8 @@ def add_gripper(
         joints.append(j.name)
         pads.append(pad.name)
     spec.add_exclude(bodyname1=fingers[0], bodyname2=fingers[1])
+    for f in fingers:  # (the parent filter does not apply where the base is welded to the world)
+        spec.add_exclude(bodyname1=base.name, bodyname2=f)
     eq = spec.add_equality(
         name=f"{name}_mirror",
         type=mujoco.mjtEq.mjEQ_JOINT,
