@@ -17,11 +17,7 @@ toppra: true           # the toppra reference (report only, never in the runtime
 toppra_problems: 100
 toppra_grid: 1000
 timing_repeats: 20     # repeated plans on the fixed problem for the wall-time table
-cell:
-  tray_centre: [0.45, 0.0, 0.0]
-  tray_size: [0.20, 0.16]
-  box_centre: [0.0, 0.45, 0.0]
-  box_size: [0.10, 0.10]
+cell:                  # pick / place regions (base frame); the tray and box centres, place_height and
+  tray_size: [0.20, 0.16]   # approach_height come from conf/robot/ur5.yaml (inference.cell_layout) unless
+  box_size: [0.10, 0.10]    # set here, e.g. +report.cell.approach_height=0.2
   grasp_height: 0.03
-  place_height: 0.08
-  approach_height: 0.15

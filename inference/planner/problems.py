@@ -1,27 +1,41 @@
 """Pick-and-place problems for the planner study: the paper-like fixed problem and random UR5 cell moves.
 
-Cell layout (robot base frame, metres; the table top is z = 0):
-  - the drug tray is in front of the robot, centre (0.45, 0.0, 0.0), picks uniform over 0.20 × 0.16 m;
-  - the dispensing box is to the robot's left, centre (0.0, 0.45, 0.0), places uniform over 0.10 × 0.10 m;
+Cell layout (robot base frame, metres), from ``conf/robot/ur5.yaml`` (``inference.cell_layout``, the one
+frame convention the simulated cell and the pipeline read too):
+  - the drug tray is in front of the robot: its floor centre (the world origin) is at (0.45, 0.0, 0.0) in the
+    base frame; picks uniform over 0.20 × 0.16 m around it;
+  - the dispensing box is to the robot's left, floor centre (0.0, 0.45, 0.0); places uniform over 0.10 × 0.10 m;
   - the gripper points straight down, yaw uniform in [−90°, 90°] (a parallel jaw is symmetric);
-  - grasp at 0.03 m above the tray floor, release at 0.08 m above the box floor (drop-in), lift-off and
-    set-down 0.15 m above those; the TCP is ``tool_offset`` (default 0.15 m) beyond the flange.
-Joint waypoints come from the analytic IK, each the solution nearest the previous one (the first
-nearest the home posture (180°, −90°, 90°, −90°, −90°, 0), arm towards +x, tool down), so the four points
-keep one arm configuration. A parallel jaw is symmetric under a half turn, so each pose also offers
+  - grasp at 0.03 m above the tray floor, release ``place_height_m`` (0.08 m) above the box floor (drop-in),
+    lift-off and set-down ``approach_height_m`` (0.15 m) above those; the TCP is the planner config's
+    ``kinematics.tool_offset`` beyond the flange.
+Joint waypoints come from the analytic IK, each the solution nearest the previous one (the first nearest the
+cell's home posture ``home_deg``, tool down between tray and box; it selects the same elbow-up branch as the
+old reference (180°, −90°, 90°, −90°, −90°, 0), so the problem set is unchanged), so the four points keep
+one arm configuration. A parallel jaw is symmetric under a half turn, so each pose also offers
 its yaw + 180° solutions, which keeps the wrist from unwinding.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..cell_layout import load_layout
 from ..kinematics import UR5, IKError, choose_nearest, pose, rot_z, top_down
 from .limits import Limits
 
-HOME = np.array([np.pi, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])  # tool down, arm towards +x
+
+def _layout(attr: str):
+    """A Cell default read from conf/robot/ur5.yaml (rounded to 1e-12 m: exact zeros stay zeros)."""
+
+    def read():
+        layout = load_layout()
+        value = getattr(layout, attr)
+        return tuple(float(v) for v in np.round(value, 12)) if np.ndim(value) else float(value)
+
+    return field(default_factory=read)
 
 
 def fixed_problem() -> tuple[np.ndarray, Limits]:
@@ -40,13 +54,15 @@ def fixed_problem() -> tuple[np.ndarray, Limits]:
 
 @dataclass(frozen=True)
 class Cell:
-    tray_centre: tuple = (0.45, 0.0, 0.0)
+    """Pick and place regions in the base frame; centres and heights default to conf/robot/ur5.yaml."""
+
+    tray_centre: tuple = _layout("tray_centre_base")
     tray_size: tuple = (0.20, 0.16)
-    box_centre: tuple = (0.0, 0.45, 0.0)
+    box_centre: tuple = _layout("box_centre_base")
     box_size: tuple = (0.10, 0.10)
     grasp_height: float = 0.03
-    place_height: float = 0.08
-    approach_height: float = 0.15
+    place_height: float = _layout("place_height_m")
+    approach_height: float = _layout("approach_height_m")
 
 
 def cell_poses(cell: Cell, rng: np.random.Generator) -> list[np.ndarray]:
@@ -65,9 +81,11 @@ def cell_poses(cell: Cell, rng: np.random.Generator) -> list[np.ndarray]:
 
 
 def random_problems(
-    n: int, seed: int, kinematics: UR5, limits: Limits, cell: Cell = Cell(), max_tries: int = 10
+    n: int, seed: int, kinematics: UR5, limits: Limits, cell: Cell | None = None, max_tries: int = 10
 ) -> tuple[list[np.ndarray], int]:
     """``n`` random (4, 6) joint waypoint sets and the number of draws rejected (IK out of reach)."""
+    cell = Cell() if cell is None else cell
+    home = load_layout().home
     rng = np.random.default_rng(seed)
     problems, rejected = [], 0
     while len(problems) < n:
@@ -75,7 +93,7 @@ def random_problems(
             raise IKError(f"problem set: {rejected} draws out of reach; check the cell layout")
         poses = cell_poses(cell, rng)
         try:
-            q, ref = [], HOME
+            q, ref = [], home
             flip = np.eye(4)
             flip[:3, :3] = rot_z(np.pi)
             for T in poses:
