@@ -1,4 +1,5 @@
-"""Callbacks shared by every training pipeline: curves PNG from ``metrics.csv`` and an end-of-run summary."""
+"""Callbacks shared by every training pipeline: the final-state checkpoint, curves PNG from ``metrics.csv``
+and an end-of-run summary."""
 
 from __future__ import annotations
 
@@ -7,12 +8,90 @@ import math
 import time
 from pathlib import Path
 
-from lightning.pytorch.callbacks import Callback
+from lightning.pytorch.callbacks import Callback, ModelCheckpoint
+from lightning.pytorch.trainer.states import TrainerFn
 from lightning.pytorch.utilities import rank_zero_info
 
 
-def plot_metrics_csv(csv_path: Path, png_path: Path) -> Path | None:
-    """Plot every numeric column of a Lightning ``metrics.csv`` against step/epoch (ultralytics' results.png)."""
+class FinalStateCheckpoint(ModelCheckpoint):
+    """``ModelCheckpoint`` whose ``last.ckpt`` is always the final state, validated, whatever ends the fit.
+
+    Lightning 2.6's ``ModelCheckpoint(save_last=True)`` writes ``last.ckpt`` only when a top-k checkpoint was
+    written at the same step, and a fit that ends between validation epochs (``max_time``, ``max_steps``,
+    ``max_epochs`` not a multiple of ``check_val_every_n_epoch``, Ctrl-C) is never validated at its end: the
+    final weights were neither scored nor kept. This subclass
+
+    - saves on validation end only (never on train-epoch end with a stale score), and writes ``last.ckpt``
+      after every validation, improved or not;
+    - at ``on_train_end`` (timer, max_epochs/max_steps, early stopping) and on a ``KeyboardInterrupt``, runs
+      one more validation of the final weights if the last optimizer step was not validated (the logger gets
+      its row, top-k ranks it, early stopping and the module see it), then writes ``last.ckpt``.
+
+    Other exceptions are re-raised untouched (the state may be broken). Everything else (``monitor``, ``mode``,
+    ``save_top_k``, ``filename``, ...) is ``ModelCheckpoint``'s.
+    """
+
+    def __init__(self, *args, final_validation: bool = True, **kwargs):
+        kwargs["save_on_train_epoch_end"] = False
+        super().__init__(*args, **kwargs)
+        self.final_validation = bool(final_validation)
+        self._validated_step = -1
+        self._last_saved_step = -1
+
+    def on_validation_end(self, trainer, pl_module) -> None:
+        if trainer.sanity_checking or trainer.state.fn != TrainerFn.FITTING:
+            return
+        super().on_validation_end(trainer, pl_module)  # top-k (+ last when top-k saved)
+        self._validated_step = trainer.global_step
+        if self.save_last and self._last_saved_step != trainer.global_step and not trainer.fast_dev_run:
+            self._save_last_checkpoint(trainer, self._monitor_candidates(trainer))
+
+    def _save_last_checkpoint(self, trainer, monitor_candidates) -> None:
+        super()._save_last_checkpoint(trainer, monitor_candidates)
+        if self.save_last:
+            self._last_saved_step = trainer.global_step
+
+    def _validate_final_weights(self, trainer, reason: str) -> None:
+        """Run the fit's validation loop once more on the current weights (as the epoch loop does)."""
+        if not self.final_validation or trainer.global_step == self._validated_step or trainer.global_step == 0:
+            return
+        val_loop = trainer.fit_loop.epoch_loop.val_loop
+        if not trainer.enable_validation and not trainer.num_val_batches:
+            return
+        rank_zero_info(
+            f"{reason}: validating the final weights (epoch {trainer.current_epoch}, step {trainer.global_step})"
+        )
+        stage = trainer.state.stage
+        trainer.validating = True
+        try:
+            val_loop.run()
+        finally:
+            trainer.state.stage = stage
+
+    def _finish(self, trainer, pl_module, reason: str) -> None:
+        if trainer.fast_dev_run or trainer.sanity_checking:
+            return
+        self._validate_final_weights(trainer, reason)  # -> on_validation_end: top-k and last
+        if self.save_last and self._last_saved_step != trainer.global_step:
+            self._save_last_checkpoint(trainer, self._monitor_candidates(trainer))
+
+    def on_train_end(self, trainer, pl_module) -> None:
+        self._finish(trainer, pl_module, "fit ended")
+        super().on_train_end(trainer, pl_module)
+
+    def on_exception(self, trainer, pl_module, exception: BaseException) -> None:
+        if isinstance(exception, KeyboardInterrupt) and trainer.state.fn == TrainerFn.FITTING:
+            self._finish(trainer, pl_module, "KeyboardInterrupt")
+        super().on_exception(trainer, pl_module, exception)
+
+
+def plot_metrics_csv(
+    csv_path: Path, png_path: Path, monitor: str | None = None, time_key: str = "time/wall_min"
+) -> Path | None:
+    """Plot every numeric column of a Lightning ``metrics.csv`` against step (ultralytics' results.png).
+
+    When the CSV has the wall-clock column ``time_key`` (``RunSummary`` logs it at each validation), the first
+    panel is ``monitor`` against wall minutes: the budget/accuracy trade-off of the run."""
     if not csv_path.exists():
         return None
     import matplotlib
@@ -24,29 +103,40 @@ def plot_metrics_csv(csv_path: Path, png_path: Path) -> Path | None:
         rows = list(csv.DictReader(f))
     if not rows:
         return None
-    keys = [k for k in rows[0] if k not in ("step", "epoch") and not k.startswith("lr-")]
+    keys = [k for k in rows[0] if k not in ("step", "epoch", time_key) and not k.startswith("lr-")]
     series = {}
     for k in keys:
         pts = [(float(r["step"] or 0), float(r[k])) for r in rows if r.get(k) not in (None, "")]
         if pts:
             series[k] = pts
+    timed = []
+    if monitor:
+        timed = [(float(r[time_key]), float(r[monitor])) for r in rows if r.get(time_key) and r.get(monitor)]
     if not series:
         return None
-    n = len(series)
+    panels = ([("time", monitor, timed)] if timed else []) + [("step", k, pts) for k, pts in series.items()]
+    n = len(panels)
     cols = min(4, n)
     nrows = math.ceil(n / cols)
     fig, axes = plt.subplots(nrows, cols, figsize=(4 * cols, 3 * nrows), squeeze=False)
-    for ax, (k, pts) in zip(axes.flat, series.items()):
+    for ax, (x_kind, k, pts) in zip(axes.flat, panels):
         xs, ys = zip(*pts)
         ax.plot(xs, ys, marker="." if len(xs) < 50 else None)
-        ax.set_title(k, fontsize=9)
-        ax.set_xlabel("step", fontsize=8)
+        if x_kind == "time":
+            ax.set_title(f"{k} vs wall time", fontsize=9, fontweight="bold")
+            ax.set_xlabel("wall minutes since fit start", fontsize=8)
+            ax.annotate(f"{ys[-1]:.3f}", (xs[-1], ys[-1]), fontsize=8, ha="right", va="bottom")
+        else:
+            ax.set_title(k, fontsize=9)
+            ax.set_xlabel("step", fontsize=8)
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(png_path, dpi=100)
+    tmp = png_path.with_name(f".{png_path.stem}.tmp{png_path.suffix}")
+    fig.savefig(tmp, dpi=100)
     plt.close(fig)
+    tmp.replace(png_path)
     return png_path
 
 
@@ -65,7 +155,9 @@ class RunSummary(Callback):
     """At the end of fit: write ``results.png`` from ``metrics.csv`` and print where everything is.
 
     Also measures training throughput: images per second of the training batches, data loading included and
-    validation excluded, logged per epoch as ``train/img_per_s`` and printed for the whole run.
+    validation excluded, logged per epoch as ``train/img_per_s`` and printed for the whole run; and logs
+    ``time/wall_min`` (wall minutes since the fit started, validation included, continued across a resume)
+    with every validation, so ``results.png`` draws the monitored metric against wall time.
     """
 
     def __init__(self, output_dir: str, monitor: str | None = None, mode: str = "max"):
@@ -75,6 +167,28 @@ class RunSummary(Callback):
         self.images = self.seconds = 0.0
         self._epoch_images = self._epoch_seconds = 0.0
         self._t = None
+        self._wall_offset_s = 0.0  # wall seconds of the run before a resume
+        self._fit_t0: float | None = None
+
+    def wall_seconds(self) -> float:
+        """Wall seconds of training so far (this process plus the runs it resumed from)."""
+        return self._wall_offset_s + (time.perf_counter() - self._fit_t0 if self._fit_t0 is not None else 0.0)
+
+    def state_dict(self) -> dict:
+        return {"wall_seconds": self.wall_seconds(), "images": self.images, "seconds": self.seconds}
+
+    def load_state_dict(self, state_dict: dict) -> None:
+        self._wall_offset_s = float(state_dict.get("wall_seconds", 0.0))
+        self.images = float(state_dict.get("images", 0.0))
+        self.seconds = float(state_dict.get("seconds", 0.0))
+
+    def on_train_start(self, trainer, pl_module) -> None:
+        self._fit_t0 = time.perf_counter()
+
+    def on_validation_epoch_end(self, trainer, pl_module) -> None:
+        if trainer.sanity_checking or trainer.state.fn != TrainerFn.FITTING:
+            return
+        pl_module.log("time/wall_min", self.wall_seconds() / 60.0)
 
     def on_train_epoch_start(self, trainer, pl_module) -> None:
         self._t = time.perf_counter()
@@ -93,10 +207,19 @@ class RunSummary(Callback):
         if self._epoch_seconds > 0:
             pl_module.log("train/img_per_s", self._epoch_images / self._epoch_seconds, on_epoch=True)
 
+    def on_exception(self, trainer, pl_module, exception: BaseException) -> None:
+        if isinstance(exception, KeyboardInterrupt) and trainer.state.fn == TrainerFn.FITTING:
+            ckpt = trainer.checkpoint_callback  # its on_exception runs after this one (checkpoints go last)
+            if isinstance(ckpt, FinalStateCheckpoint):
+                ckpt._finish(trainer, pl_module, "KeyboardInterrupt")
+            self.on_fit_end(trainer, pl_module)
+
     def on_fit_end(self, trainer, pl_module) -> None:
         if trainer.global_rank != 0 or trainer.sanity_checking:
             return
-        png = plot_metrics_csv(self.output_dir / "metrics.csv", self.output_dir / "results.png")
+        for logger in trainer.loggers:  # flush the final validation row before drawing
+            logger.save()
+        png = plot_metrics_csv(self.output_dir / "metrics.csv", self.output_dir / "results.png", self.monitor)
         ckpt = trainer.checkpoint_callback
         best = getattr(ckpt, "best_model_path", "") if ckpt else ""
         score = getattr(ckpt, "best_model_score", None) if ckpt else None

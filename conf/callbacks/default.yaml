@@ -1,6 +1,6 @@
 # Each model config sets `monitor` / `monitor_mode` (e.g. val/mask_map50, max).
 model_checkpoint:
-  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  _target_: training.callbacks.FinalStateCheckpoint   # ModelCheckpoint whose last.ckpt is the final, validated state
   dirpath: ${paths.output_dir}/checkpoints
   filename: "best-{epoch:03d}"
   monitor: ${model.monitor}
