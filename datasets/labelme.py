@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import base64
 import io
-import json
 import os
 import warnings
 from collections.abc import Mapping, Sequence
@@ -51,6 +50,7 @@ from datasets._masks import (
     shape_extent,
 )
 from datasets.errors import ConfigError, DataError
+from datasets.json_io import read_json
 
 # The drug catalog's short names (DESIGN.md), in catalog order: class id = index.
 DEFAULT_CLASS_NAMES = ("Yun", "Amo", "Yin", "Lia", "Ban", "Hyd", "Niu", "Ory", "VE", "Cel")
@@ -244,6 +244,8 @@ def load_labelme_folder(
                 report.samples.append(load_labelme(f, cmap, strict=strict, load_image=load_image))
             except DataError as e:
                 report.bad.append((f, str(e)))
+            except Exception as e:  # a reader bug must not stop the other files either
+                report.bad.append((f, f"{f}: unexpected {type(e).__name__} while reading it ({e}); please report"))
         for w in caught:
             if issubclass(w.category, LabelmeWarning):
                 report.warnings.append((f, str(w.message)))
@@ -266,18 +268,7 @@ def load_labelme_folder(
 
 
 def _read_json(path: Path) -> dict:
-    try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise DataError(f"{path}: LabelMe file not found; check the path") from None
-    except json.JSONDecodeError as e:
-        raise DataError(
-            f"{path}: malformed JSON (line {e.lineno}, column {e.colno}: {e.msg}); fix it or re-save it in labelme"
-        ) from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise DataError(
-            f"{path}: cannot read the LabelMe file ({e}); check it is a UTF-8 JSON file"
-        ) from None
+    raw = read_json(path, "LabelMe file", "fix it or re-save it in labelme")
     if not isinstance(raw, dict) or not isinstance(raw.get("shapes"), list):
         raise DataError(
             f"{path}: not a LabelMe file (no 'shapes' list at the top level); is it a labelme JSON?"
@@ -353,8 +344,10 @@ def _parse_shape(path: Path, i: int, shape) -> tuple[str, str, np.ndarray, int |
         )
     raw_points = shape.get("points")
     try:
-        points = np.asarray(raw_points, dtype=np.float64)
-        ok = points.ndim == 2 and points.shape[1] == 2 and len(points) > 0 and np.isfinite(points).all()
+        points = np.asarray(raw_points)  # numbers only: no strings or booleans converted behind the user's back
+        ok = points.dtype.kind in "iuf" and points.ndim == 2 and points.shape[1] == 2 and len(points) > 0
+        points = points.astype(np.float64)
+        ok = ok and bool(np.isfinite(points).all())
     except (TypeError, ValueError):
         ok = False
     if not ok:

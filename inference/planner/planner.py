@@ -24,6 +24,8 @@ from .pso import ParticleSwarm
 from .trajectory353 import Trajectory
 
 OPTIMISERS = ("pso", "ipso", "exact")
+HOLD_DURATION_S = 1e-3  # a zero-length move: a hold this long (see Planner.hold)
+ZERO_MOVE_RAD = 1e-200  # waypoints closer than this on every joint are a zero-length move
 
 
 class PlanningError(ValueError):
@@ -127,9 +129,25 @@ class Planner:
         return BatchEvaluator(waypoints, self.limits, self.tcp)
 
     def plan(self, waypoints, rng: np.random.Generator | None = None) -> Trajectory:
-        """The shortest trajectory the optimiser finds; always passes the exact check."""
+        """The shortest trajectory the optimiser finds; always passes the exact check.
+
+        A zero-length move (all four waypoints equal, e.g. a re-plan at the goal) is not an error: it returns
+        ``hold(q)``, a trajectory that stays at q with zero velocity and acceleration."""
         evaluator = self.evaluator(waypoints)
-        result = self.optimiser.optimise(evaluator, self.rng if rng is None else rng)
+        if np.abs(np.diff(evaluator.waypoints, axis=0)).max() <= ZERO_MOVE_RAD:
+            return self.hold(evaluator.waypoints)
+        try:
+            result = self.optimiser.optimise(evaluator, self.rng if rng is None else rng)
+        except ConfigError:
+            raise
+        except ValueError as e:  # the optimisers' "no ratio meets the position limits": infeasible, say why
+            raise PlanningError(str(e)) from None
+        t = np.asarray(result.durations, dtype=float)
+        if not (np.all(np.isfinite(t)) and np.all(t > 0)):
+            raise PlanningError(
+                f"planner: the {self.optimiser.name} optimiser returned segment times {t.tolist()} for a move of "
+                f"at most {np.abs(np.diff(evaluator.waypoints, axis=0)).max():.3g} rad; need finite times > 0"
+            )
         trajectory = self.make_feasible(Trajectory.from_durations(result.durations, evaluator.waypoints))
         self.last = PlanInfo(
             optimiser=self.optimiser.name,
@@ -139,6 +157,16 @@ class Planner:
             wall_s=result.wall_s,
             curve=getattr(result, "curve", None),
         )
+        return trajectory
+
+    def hold(self, waypoints) -> Trajectory:
+        """A zero-length move: the 3-5-3 through ``waypoints`` (4, J), all equal to within ``ZERO_MOVE_RAD``,
+        in ``HOLD_DURATION_S``; zero (or below 1e-190 rad/s) velocity and acceleration. Not 0 s: every segment
+        keeps a positive duration, so ``sample``, ``sample_at_rate`` and ``maxima`` stay defined, and an
+        executor runs it as a no-op. (The optimisers cannot: with nothing to move every time ratio scores 0.)"""
+        q = self.limits.check_waypoints(waypoints)
+        trajectory = self.make_feasible(Trajectory.from_durations(np.full(3, HOLD_DURATION_S / 3.0), q))
+        self.last = PlanInfo(self.optimiser.name, trajectory.duration, 0.0, 1.0, 0.0, None)
         return trajectory
 
     def baseline(self, waypoints) -> Trajectory:
