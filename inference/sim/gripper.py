@@ -46,15 +46,15 @@ import numpy as np
 import yaml
 
 from datasets.errors import ConfigError
+from inference.grasp_pose import R_TOP_DOWN
 from sim_datagen import gl  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 
 import mujoco  # noqa: E402  isort: skip
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "conf" / "robot" / "gripper.yaml"
 
-# base orientation of the free gripper in its mount at zero joint angles: approach (z) = world -z,
-# jaw closing direction (y) = world +x, so yaw = the world angle of the jaw-closing line.
-R_TOP_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+# R_TOP_DOWN (inference.grasp_pose): base orientation of the free gripper in its mount at zero joint angles:
+# approach (z) = world -z, jaw closing direction (y) = world +x, so yaw = the world angle of the jaw line.
 FREE_AXES = ("x", "y", "z", "yaw", "pitch", "roll")
 
 
