@@ -65,6 +65,17 @@ class Scene:
     stats: dict = field(default_factory=dict)
 
 
+@dataclass
+class SettledPile:
+    """A dropped and settled pile, before rendering: the pile-only cell model and its state."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    placements: list[Placement]
+    look: Look
+    stats: dict  # settle_s (simulated s), redraws
+
+
 def scene_id(index: int) -> str:
     return f"scene_{index:06d}"
 
@@ -130,10 +141,20 @@ def draw_look(cfg: DictConfig, rng: np.random.Generator, p: CellParams) -> Look:
     )
 
 
-def draw_drops(cfg: DictConfig, rng: np.random.Generator, catalog: list[DrugSpec], p: CellParams, n: int):
-    """``n`` drugs of random classes at random poses above the tray, stacked so no two bounding spheres
-    intersect."""
-    classes = rng.integers(0, len(catalog), n)
+def draw_drops(
+    cfg: DictConfig,
+    rng: np.random.Generator,
+    catalog: list[DrugSpec],
+    p: CellParams,
+    n: int,
+    classes: list[int] | None = None,
+):
+    """``n`` drugs of random classes (or of the catalog indices ``classes``, one per drug) at random poses
+    above the tray, stacked so no two bounding spheres intersect."""
+    if classes is None:
+        classes = rng.integers(0, len(catalog), n)
+    elif len(classes) != n:
+        raise ValueError(f"draw_drops: {len(classes)} classes given for {n} drugs")
     fx, fy = cfg.drop.spawn_region_frac
     sx, sy = p.tray_size_m
     centre = rng.uniform(-1, 1, 2) * np.array([sx, sy]) * cfg.drop.centre_jitter_frac
@@ -194,6 +215,14 @@ def _simulate(
     raise SceneRejected(f"not settled within {st.max_sim_s} s")
 
 
+def drug_poses(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> np.ndarray:
+    """(n, 7) [x, y, z, qw, qx, qy, qz] of drugs 1..n, by their free joints (the model may hold more joints,
+    e.g. the robot cell's arm)."""
+    adr = [model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{body_name(k)}_free")]
+           for k in range(1, n + 1)]  # fmt: skip
+    return np.stack([data.qpos[a : a + 7] for a in adr]) if n else np.zeros((0, 7))
+
+
 def _check_in_tray(data: mujoco.MjData, placements: list[Placement], p: CellParams, tol_m: float) -> None:
     """Every drug's horizontal extent must lie within the tray walls (nothing resting on or over the rim)."""
     sx, sy = p.tray_size_m
@@ -213,8 +242,8 @@ def _check_in_tray(data: mujoco.MjData, placements: list[Placement], p: CellPara
         raise SceneRejected(f"{out} object(s) left the tray")
 
 
-def _footprint(spec: DrugSpec, pos: np.ndarray, K: np.ndarray, T: np.ndarray, w: int, h: int, pad: int = 4):
-    """Conservative image box of a drug (projected bounding sphere)."""
+def image_footprint(spec: DrugSpec, pos: np.ndarray, K: np.ndarray, T: np.ndarray, pad: int = 4):
+    """Conservative image box (x0, y0, x1, y1) of a drug (its projected bounding sphere)."""
     uvz = project(pos[None], K, T)[0]
     r_px = spec.bounding_radius_m * K[0, 0] / max(uvz[2] - spec.bounding_radius_m, 1e-3) + pad
     return (int(uvz[0] - r_px), int(uvz[1] - r_px), int(uvz[0] + r_px), int(uvz[1] + r_px))
@@ -237,13 +266,30 @@ class SceneGenerator:
     def generate(self, index: int, drops=None, look: Look | None = None) -> Scene:
         """Scene ``index``. ``drops`` [(class_id, pos, quat), ...] and ``look`` override the random draw
         (deterministic test scenes); with ``drops`` given, settling is still simulated."""
+        pile = self.drop_pile(index, drops, look)
+        return self._render_and_label(index, pile.model, pile.data, pile.placements, pile.stats)
+
+    def drop_pile(
+        self,
+        index: int,
+        drops=None,
+        look: Look | None = None,
+        n_drugs: int | None = None,
+        classes: list[int] | None = None,
+    ) -> SettledPile:
+        """Draw, drop and settle scene ``index``'s pile (re-drawing piles that do not settle or spill), no
+        rendering. ``n_drugs`` / ``classes`` (catalog indices, one per drug) override the drawn count and
+        classes (the robot cell's ``reset``); the pile's stream is otherwise the data set's."""
         cfg = self.cfg
         rng = np.random.default_rng([int(cfg.seed), int(index)])
         p = self.params
-        n_drugs = int(rng.integers(cfg.min_drugs, cfg.max_drugs + 1))  # fixed across re-draws: stays uniform
+        n_drawn = int(rng.integers(cfg.min_drugs, cfg.max_drugs + 1))  # fixed across re-draws: stays uniform
+        n = n_drawn if n_drugs is None else int(n_drugs)
+        if classes is not None:
+            n = len(classes)
         for attempt in range(int(cfg.settle.max_redraws) + 1):
             scene_look = look if look is not None else draw_look(cfg, rng, p)
-            scene_drops = drops if drops is not None else draw_drops(cfg, rng, self.catalog, p, n_drugs)
+            scene_drops = drops if drops is not None else draw_drops(cfg, rng, self.catalog, p, n, classes)
             placements = [Placement(self.catalog[c], tuple(pos), tuple(quat)) for c, pos, quat in scene_drops]
             model = build_cell_spec(
                 placements, p, scene_look, texture_slots_px=int(cfg.render.tex_px)
@@ -256,9 +302,7 @@ class SceneGenerator:
                 if drops is not None or attempt == int(cfg.settle.max_redraws):
                     raise
                 continue
-            return self._render_and_label(
-                index, model, data, placements, dict(settle_s=settle_s, redraws=attempt)
-            )
+            return SettledPile(model, data, placements, scene_look, dict(settle_s=settle_s, redraws=attempt))
         raise AssertionError("unreachable")
 
     def _render_and_label(self, index: int, model, data, placements, stats: dict) -> Scene:
@@ -276,55 +320,10 @@ class SceneGenerator:
         geom_map, depth = r.segment_depth(data)
         K = p.K
         T = camera_pose_cv(model, data)
-        n = len(placements)
-        geom_ids = [
-            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{body_name(k)}_geom")
-            for k in range(1, n + 1)
-        ]
-        inst_map = np.zeros(geom_map.shape, np.int32)
-        for k, g in enumerate(geom_ids, start=1):
-            inst_map[geom_map == g] = k
-        poses = data.qpos.reshape(n, 7)
-        feet = [_footprint(pl.spec, poses[k, :3], K, T, p.width, p.height) for k, pl in enumerate(placements)]
-        amodal = r.amodal_masks(data, geom_ids, feet)
-
-        instances, shapes = [], []
+        instances, inst_map, amodal = self.label_instances(model, data, placements, geom_map, depth, K, T)
+        shapes = []
         for k, pl in enumerate(placements, start=1):
-            vis = inst_map == k
-            vis_px, amo_px = int(vis.sum()), int(amodal[k - 1].sum())
-            pos, quat = poses[k - 1, :3].copy(), poses[k - 1, 3:].copy()
-            R = np.empty(9)
-            mujoco.mju_quat2Mat(R, quat)
-            R = R.reshape(3, 3)
-            # pixels of this drug hidden by another drug (the tray wall hiding it is not "covered")
-            covered_by = amodal[k - 1] & (inst_map > 0) & ~vis
-            covered = int(covered_by.sum())
-            grasps = (
-                image_grasps(pl.spec, pos, R, self.grasp_params, K, T, vis, covered_by, depth)
-                if vis_px
-                else []
-            )
-            ys, xs = np.nonzero(vis)
-            bbox = (
-                [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
-                if vis_px
-                else [0, 0, 0, 0]
-            )
-            instances.append(
-                {
-                    "group_id": k,
-                    "class": pl.spec.short,
-                    "class_id": self.catalog.index(pl.spec),
-                    "pose": {"position_m": [float(v) for v in pos], "quat_wxyz": [float(v) for v in quat]},
-                    "visible_px": vis_px,
-                    "amodal_px": amo_px,
-                    "completeness": float(vis_px / amo_px) if amo_px else 0.0,
-                    "on_top": bool(vis_px > 0 and covered <= cfg.labels.on_top_tolerance_px),
-                    "bbox_xyxy": bbox,
-                    "grasps": grasps,
-                }
-            )
-            for poly in polygons_from_mask(vis, cfg.labels.min_part_px, cfg.labels.simplify_px):
+            for poly in polygons_from_mask(inst_map == k, cfg.labels.min_part_px, cfg.labels.simplify_px):
                 shapes.append(
                     {
                         "label": pl.spec.short,
@@ -361,6 +360,63 @@ class SceneGenerator:
             amodal=amodal,
             stats=stats,
         )
+
+    def label_instances(self, model, data, placements, geom_map, depth, K, T):
+        """The meta.json ``instances`` of a rendered state (``self.renderer`` set to ``model``; ``geom_map`` and
+        ``depth`` from its ``segment_depth``): visible / amodal pixels, completeness = visible / amodal,
+        on_top, bbox and analytic grasps per drug; also the (H, W) instance map (k = group_id) and the amodal
+        masks (group_id k at k - 1). The robot cell's oracle uses this too: one definition of the labels."""
+        cfg = self.cfg
+        r = self.renderer
+        n = len(placements)
+        geom_ids = [
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{body_name(k)}_geom")
+            for k in range(1, n + 1)
+        ]
+        inst_map = np.zeros(geom_map.shape, np.int32)
+        for k, g in enumerate(geom_ids, start=1):
+            inst_map[geom_map == g] = k
+        poses = drug_poses(model, data, n)
+        feet = [image_footprint(pl.spec, poses[k, :3], K, T) for k, pl in enumerate(placements)]
+        amodal = r.amodal_masks(data, geom_ids, feet)
+
+        instances = []
+        for k, pl in enumerate(placements, start=1):
+            vis = inst_map == k
+            vis_px, amo_px = int(vis.sum()), int(amodal[k - 1].sum())
+            pos, quat = poses[k - 1, :3].copy(), poses[k - 1, 3:].copy()
+            R = np.empty(9)
+            mujoco.mju_quat2Mat(R, quat)
+            R = R.reshape(3, 3)
+            # pixels of this drug hidden by another drug (the tray wall hiding it is not "covered")
+            covered_by = amodal[k - 1] & (inst_map > 0) & ~vis
+            covered = int(covered_by.sum())
+            grasps = (
+                image_grasps(pl.spec, pos, R, self.grasp_params, K, T, vis, covered_by, depth)
+                if vis_px
+                else []
+            )
+            ys, xs = np.nonzero(vis)
+            bbox = (
+                [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
+                if vis_px
+                else [0, 0, 0, 0]
+            )
+            instances.append(
+                {
+                    "group_id": k,
+                    "class": pl.spec.short,
+                    "class_id": self.catalog.index(pl.spec),
+                    "pose": {"position_m": [float(v) for v in pos], "quat_wxyz": [float(v) for v in quat]},
+                    "visible_px": vis_px,
+                    "amodal_px": amo_px,
+                    "completeness": float(vis_px / amo_px) if amo_px else 0.0,
+                    "on_top": bool(vis_px > 0 and covered <= cfg.labels.on_top_tolerance_px),
+                    "bbox_xyxy": bbox,
+                    "grasps": grasps,
+                }
+            )
+        return instances, inst_map, amodal
 
     def close(self) -> None:
         self.renderer.close()
