@@ -13,7 +13,6 @@ The JSON model card beside the ONNX gives classes, input_size, normalisation, st
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -64,19 +63,61 @@ class Detections:
 
 def _read_card(card_path: Path) -> dict:
     from datasets.errors import DataError
+    from datasets.json_io import read_json
 
-    if not card_path.is_file():
+    if not card_path.is_file() and not card_path.is_dir():
         raise DataError(
             f"model card {card_path} not found; export the model with "
             "`python -m training.export checkpoint=... out=models/`, which writes it beside the .onnx"
         )
-    try:
-        card = json.loads(card_path.read_text())
-    except json.JSONDecodeError as err:
-        raise DataError(f"model card {card_path} is not valid JSON ({err}); re-export the model") from err
-    if not isinstance(card.get("classes"), list) or not card["classes"]:
+    card = read_json(card_path, "model card", "re-export the model with python -m training.export")
+    if not isinstance(card, dict):
+        raise DataError(
+            f"model card {card_path}: expected a JSON object, got {type(card).__name__}; re-export it"
+        )
+    classes = card.get("classes")
+    if not isinstance(classes, list) or not classes or not all(isinstance(c, str) and c for c in classes):
         raise DataError(f"model card {card_path}: field 'classes' must be the list of class names")
+    _card_ints(card_path, card)
     return card
+
+
+def _card_ints(card_path: Path, card: dict) -> None:
+    """Check the card's numeric fields (the message names the card and the field)."""
+    from datasets.errors import DataError
+
+    def positive_int(v) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool) and v > 0
+
+    if "nm" in card and not positive_int(card["nm"]):
+        raise DataError(f"model card {card_path}: field 'nm' must be a positive int, got {card['nm']!r}")
+    strides = card.get("strides")
+    if strides is not None and not (isinstance(strides, list) and all(positive_int(v) for v in strides)):
+        raise DataError(
+            f"model card {card_path}: field 'strides' must be a list of positive ints, got {strides!r}"
+        )
+    size = card.get("input_size")
+    ok = positive_int(size) or (
+        isinstance(size, list) and len(size) == 2 and all(positive_int(v) for v in size)
+    )
+    if size is not None and not ok:
+        raise DataError(
+            f"model card {card_path}: field 'input_size' must be an int or [h, w] > 0, got {size!r}"
+        )
+    norm = card.get("normalisation") or card.get("normalization")
+    if norm is not None and not isinstance(norm, str):  # a string ("rgb/255") describes the plain /255 input
+        try:
+            mean = np.asarray(norm.get("mean", [0.0] * 3), dtype=np.float64)
+            std = np.asarray(norm.get("std", [1.0] * 3), dtype=np.float64)
+            ok = mean.shape == std.shape == (3,) and bool(np.isfinite(mean).all() and np.isfinite(std).all())
+            ok = ok and bool((std > 0).all())
+        except (AttributeError, TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise DataError(
+                f"model card {card_path}: field 'normalisation' must hold 3 finite 'mean' and 3 finite 'std' > 0 "
+                f"values, got {norm!r:.120}"
+            )
 
 
 def _input_hw(value) -> tuple[int, int]:
@@ -119,9 +160,17 @@ class Segmenter:
         # Idle worker threads spin by default; on a shared, oversubscribed CPU that burns the cores the
         # other thread needs. spin=True is slightly faster on an otherwise idle machine.
         opts.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
-        self.session = ort.InferenceSession(
-            str(onnx_path), sess_options=opts, providers=providers or ["CPUExecutionProvider"]
-        )
+        try:
+            self.session = ort.InferenceSession(
+                str(onnx_path), sess_options=opts, providers=providers or ["CPUExecutionProvider"]
+            )
+        except (
+            Exception
+        ) as e:  # onnxruntime's InvalidProtobuf, InvalidArgument, NoSuchFile, ... (RuntimeErrors)
+            raise DataError(
+                f"{onnx_path}: not a loadable ONNX model ({type(e).__name__}: {str(e).splitlines()[0][:200]}); "
+                "re-export it with `python -m training.export`"
+            ) from None
         names_in = [i.name for i in self.session.get_inputs()]
         names_out = [o.name for o in self.session.get_outputs()]
         if names_in != ["images"] or not {"pred", "proto"} <= set(names_out):
@@ -153,12 +202,19 @@ class Segmenter:
     @classmethod
     def from_card(cls, path: str | Path, **kwargs) -> Segmenter:
         """``path`` is the ``.onnx`` (card: same stem, ``.json``) or the card (ONNX: its 'onnx' field or same stem)."""
+        from datasets.errors import DataError
+
         path = Path(path)
         if path.suffix == ".json":
             card = _read_card(path)
-            onnx_path = Path(card["onnx"]) if card.get("onnx") else path.with_suffix(".onnx")
-            if not onnx_path.is_absolute() and not onnx_path.exists():
+            onnx_path = Path(str(card["onnx"])) if card.get("onnx") else path.with_suffix(".onnx")
+            if not onnx_path.exists() and (path.parent / onnx_path.name).exists():
                 onnx_path = path.parent / onnx_path.name
+            if card.get("onnx") and not onnx_path.exists():
+                raise DataError(
+                    f"model card {path}: its 'onnx' file {card['onnx']} is not found (nor beside the card); "
+                    "fix the field or put the .onnx beside the card"
+                )
         else:
             onnx_path, card = path, _read_card(path.with_suffix(".json"))
         return cls(onnx_path, card, **kwargs)

@@ -80,12 +80,14 @@ def checkpoint_classes(path: Path) -> list[str]:
         from inference.segmenter import _read_card
 
         return [str(c) for c in _read_card(path.with_suffix(".json"))["classes"]]
-    import torch
-
     from datasets.seg_data import resolve_classes
+    from training.export import checkpoint_class, read_checkpoint
+    from training.segmentation import SegmentationModule
 
-    hp = torch.load(path, map_location="cpu", weights_only=False).get("hyper_parameters", {})
-    return resolve_classes(hp.get("classes"))
+    ckpt = read_checkpoint(path)  # a damaged or foreign file: one ConfigError naming it
+    if not issubclass(checkpoint_class(path, ckpt), SegmentationModule):
+        raise ConfigError(f"checkpoint={path} holds a {ckpt['pharmagrasp_class']}, not a segmentation model")
+    return resolve_classes((ckpt.get("hyper_parameters") or {}).get("classes"))
 
 
 def input_hw(value) -> tuple[int, int] | None:
