@@ -4,9 +4,12 @@ assembly on numpy/OpenCV, grasp selection by mask completeness, 3-D grasp poses,
 executor. Never imports ``training``: it runs from exported artifacts only.
 """
 
-__all__ = ["Planner", "Segmenter", "SuperResolver"]
+__all__ = ["EpisodeRunner", "GraspSelector", "Pipeline", "Planner", "Segmenter", "SuperResolver"]
 
 _NOUNS = {
+    "EpisodeRunner": "inference.episode",
+    "GraspSelector": "inference.selection",
+    "Pipeline": "inference.pipeline",
     "Planner": "inference.planner.planner",
     "Segmenter": "inference.segmenter",
     "SuperResolver": "inference.super_resolution",

@@ -1,0 +1,37 @@
+# The paper's full multi-stage pipeline (Table 4, last row): SR + YOLO-EASB + selection + IAFFGA-Net.
+stages:
+  sr:
+    where: frame              # off | frame (320x240 -> 640x480 before segmentation, the paper) | crop
+  segmentation: true          # false: grasp detection on the full scene (Table 4 row "IAFFGA")
+selection:
+  method: auto                # auto (oracle perception: oracle, learned: score) | score | oracle | confidence
+  w_vis: 1.0                  # grasp score X = w_vis V + w_edge E - w_overlap O + w_height H
+  w_edge: 0.25                # (inference/selection.py; weights chosen on v2 val scenes, the paper gives none)
+  w_overlap: 2.0
+  w_height: 0.5
+  edge_ref: 60.0
+  ring_px: 3
+  overlap_depth_tol_m: 0.004
+  height_ref_m: 0.08
+  floor_z_m: 0.0
+  face_tolerance: 0.15
+  min_area_px: 30
+grasp:
+  margin_m: 0.01              # opening = object width + margin, clipped to the stroke
+  stroke_m: 0.085
+  top_k: 3                    # grasp candidates tried per target
+motion:
+  approach_m: 0.08            # pre-grasp above the grasp
+  tip_clearance_m: 0.011
+  lift_m: 0.10                # lift-off above the grasp
+  set_down_m: 0.06            # set-down above the place pose
+  place_clearance_m: 0.03
+  min_lift_m: 0.06
+  retreat_m: 0.08
+  via_height_m: 0.20
+models:
+  dir: models
+  segmenter: yolo_easb.json   # model cards written by python -m training.export
+  grasp: iaffga.json
+  sr: srcnn.json
+  threads: 2

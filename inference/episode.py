@@ -1,0 +1,405 @@
+"""The clear-the-tray loop (the VGN / GIGA clutter-removal protocol, REFERENCE.md) and prescription orders.
+
+One episode: reset the cell with a dropped pile, then repeat -- capture and perceive, choose a target and its
+grasp, plan, approach, close, transfer, check, release, retreat -- re-perceiving after every attempt. It ends
+when the tray is empty, the order is filled, nothing graspable is found (``perceive_retries`` + 1 captures in a
+row), after ``max_consecutive_failures`` (2) failed attempts in a row, or at ``max_attempts``.
+
+Success is judged by the simulator, never by the pipeline: the drug was between the fingers at the set-down
+point (lifted >= ``min_lift_m``, 5 cm, above where it lay), its class is the one wanted (a class check of the
+lifted drug before it is released: a wrong drug is carried back to the tray, never into the box), and it ends
+inside the dispensing box.
+
+Every failure is recorded with its cause and the loop goes on (``Attempt.cause``): ``ik_failure``,
+``plan_infeasible``, ``bad_depth``, ``model_returned_nothing`` / ``no_instance``, ``no_grasp``,
+``grasp_missed`` (nothing between the fingers after closing), ``slip_drop`` (lost during the lift or the
+transfer), ``collision`` / ``tracking`` (the robot stopped a motion), ``wrong_class``, ``not_in_box``. A target
+that failed to plan is skipped on the next attempt. An unexpected exception ends the episode (cause
+``error: ...`` with the traceback in the log), never the run.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .grasp_pose import GraspPoseError
+from .kinematics import IKError
+from .motion import TimeWindow
+from .orders import Order
+from .pipeline import NothingFound, Pipeline, Target
+from .planner.planner import PlanningError
+from .planner.trajectory353 import Trajectory
+
+
+@dataclass
+class Attempt:
+    episode_seed: int
+    index: int
+    kind: str = "grasp"  # "grasp" (a target was chosen) or "perception" (nothing to try)
+    executed: bool = False  # the arm moved towards the drug
+    success: bool = False
+    cause: str = ""  # "" on success
+    detail: str = ""
+    target_class: str | None = None
+    target_group: int | None = None
+    held_group: int | None = None
+    held_class: str | None = None
+    lift_m: float | None = None
+    sim_time_s: float = 0.0  # simulated time this attempt took
+    sim_start_s: float = 0.0
+    wall_s: float = 0.0
+    timings_ms: dict = field(default_factory=dict)
+    plan: dict = field(default_factory=dict)  # per trajectory: duration, planning wall s, waypoints
+    faults: list = field(default_factory=list)
+
+
+@dataclass
+class EpisodeResult:
+    seed: int
+    n_objects: int
+    classes: list
+    attempts: int  # grasp attempts (a target chosen)
+    successes: int
+    removed: int  # objects that ended in the box
+    wrong_in_box: int  # drugs in the box that were not wanted (must stay 0)
+    end: str
+    sim_time_s: float
+    wall_s: float
+    order: dict | None = None
+    unfilled: dict | None = None
+    per_class: dict = field(default_factory=dict)  # class -> [successes, attempts]
+    causes: dict = field(default_factory=dict)  # failure cause -> count
+    loop_errors: int = 0
+    rrd: str | None = None
+
+    @property
+    def success_rate(self) -> float:
+        return self.successes / self.attempts if self.attempts else float("nan")
+
+    @property
+    def declutter_rate(self) -> float:
+        return self.removed / self.n_objects if self.n_objects else float("nan")
+
+
+def classify(cause: str) -> str:
+    return cause.split(":")[0]
+
+
+class EpisodeRunner:
+    """Runs episodes on one cell with one pipeline; writes attempt lines through ``log`` (a callable)."""
+
+    def __init__(self, cell, pipeline: Pipeline, cfg, log=None, recorder_factory=None):
+        self.cell, self.pipe, self.motion = cell, pipeline, pipeline.motion
+        self.robot = pipeline.robot
+        self.cfg = cfg
+        ep = cfg.get("episode") or {}
+        self.n_drugs = int(ep.get("n_drugs", 10))
+        self.max_failures = int(ep.get("max_consecutive_failures", 2))
+        self.perceive_retries = int(ep.get("perceive_retries", 2))
+        self.max_attempts = int(ep.get("max_attempts", 0)) or 2 * self.n_drugs + 5
+        self.min_lift_m = float(ep.get("min_lift_m", 0.05))
+        self.settle_s = float(ep.get("release_settle_s", 0.4))
+        self.log = log or (lambda record: None)
+        self.recorder_factory = recorder_factory
+        self.faults = pipeline.faults
+
+    # -- simulator judgements (the cell is the referee) ---------------------------------------------
+    def _class_of(self, gid: int | None) -> str | None:
+        return None if gid is None else self.classes.get(int(gid))
+
+    def _hold(self, seconds: float):
+        """Stay still ``seconds`` (a zero-motion trajectory through the exact check) so physics runs on."""
+        q = self.robot.state().q
+        traj = Trajectory.from_durations(np.full(3, seconds / 3.0), np.stack([q] * 4))
+        return self.robot.execute(traj)
+
+    def _recover(self, rec) -> None:
+        """After a failed motion: open, and go back to the capture posture with a checked plan."""
+        self.robot.open_gripper(None)
+        q = self.robot.state().q
+        try:
+            traj, _ = self.motion.move_to(q, self.motion.kin.forward(self.home), "recovery")
+            res = self.robot.execute(traj)
+            rec.motion("recovery", traj, res)
+            if res.ok:
+                return
+        except (IKError, PlanningError) as err:
+            rec.event(f"recovery plan failed: {err}")
+        res = self.robot.move_joints(self.home)
+        rec.event(f"recovery by move_joints: ok={res.ok} {res.reason}")
+
+    # -- one attempt --------------------------------------------------------------------------------
+    def _perceive(self, rec, blocked: set, order: Order | None):
+        def exclude(inst):
+            if inst.group_id is not None and inst.group_id in blocked:
+                return True
+            return order is not None and not order.wants(inst.class_name)
+
+        return self.pipe.perceive(exclude=exclude)
+
+    def _attempt(self, a: Attempt, rec, blocked: set, order: Order | None) -> None:
+        t0 = time.perf_counter()
+        p = self._perceive(rec, blocked, order)
+        a.timings_ms.update(p.timings_ms)
+        target, tm = self.pipe.choose_target(p, reference_yaw=self.pipe.reference_yaw())
+        a.timings_ms.update(tm)
+        a.kind = "grasp"
+        a.target_class = target.instance.class_name if target.instance is not None else None
+        a.target_group = target.instance.group_id if target.instance is not None else None
+        rec.perception(p, target)
+        T_grasp = self.motion.grasp_pose_world(target.grasp3d.T_world_tcp)
+        if self.faults is not None and self.faults.fire("collision"):
+            T_grasp = T_grasp.copy()
+            T_grasp[2, 3] -= self.faults.collision_depth_m + max(0.0, T_grasp[2, 3] - self.motion.floor_z)
+        t1 = time.perf_counter()
+        try:
+            if self.faults is not None and self.faults.fire("ik"):
+                raise IKError("IK: fault injected (faults.ik)")
+            plan = self.motion.pick(self.robot.state().q, T_grasp)
+            if self.faults is not None and self.faults.fire("plan"):
+                raise PlanningError("planner: fault injected (faults.plan)")
+        finally:
+            a.timings_ms["ik_plan"] = (time.perf_counter() - t1) * 1e3
+        a.plan = {
+            k: {
+                "duration_s": plan.durations[k],
+                "plan_wall_s": plan.plan_wall_s[k],
+                "waypoints": np.round(plan.waypoints[k], 6).tolist(),
+            }
+            for k in plan.durations
+        }
+        a.timings_ms["perception_total"] = (t1 - t0) * 1e3
+        rec.plan(plan)
+        self._execute(a, rec, target, plan, order)
+
+    def _run(self, a, rec, name, traj) -> bool:
+        res = self.robot.execute(traj)
+        rec.motion(name, traj, res)
+        if not res.ok:
+            a.cause = "collision" if res.collision else "tracking"
+            a.detail = f"{name}: {res.reason}"
+        return res.ok
+
+    def _execute(self, a: Attempt, rec, target: Target, plan, order: Order | None) -> None:
+        a.executed = True
+        t_exec = time.perf_counter()
+        robot = self.robot
+        robot.open_gripper(target.grasp3d.opening_m)
+        if not self._run(a, rec, "approach", plan.approach):
+            self._recover(rec)
+            return
+        robot.close_gripper()
+        held = self.cell.held_object()
+        if held is None:
+            a.cause, a.detail = "grasp_missed", "nothing between the fingers after closing"
+            rec.event(a.cause)
+            self._recover(rec)
+            return
+        tr = plan.transfer
+        t_lift = float(tr.knots[1]) if hasattr(tr, "knots") else tr.duration / 4
+        t_set = float(tr.knots[2]) if hasattr(tr, "knots") else tr.duration * 3 / 4
+        z0 = self.cell.object_position(held)[2]
+        windows = [(0.0, t_set)]
+        if self.faults is not None and self.faults.fire("slip"):
+            t_drop = float(np.random.default_rng([a.episode_seed, a.index]).uniform(0.3, 0.9) * t_lift)
+            windows = [(0.0, t_drop), (t_drop, t_set)]
+        for k, (w0, w1) in enumerate(windows):
+            if k == 1:
+                robot.open_gripper(None)  # the injected slip: the jaws open during the lift
+                rec.event("fault: the jaws open during the lift (faults.slip)")
+            if not self._run(a, rec, "transfer", TimeWindow(tr, w0, w1)):
+                self._recover(rec)
+                return
+        held = self.cell.held_object()
+        a.held_group, a.held_class = held, self._class_of(held)
+        if held is not None:
+            a.lift_m = float(self.cell.object_position(held)[2] - z0)
+        if held is None or (a.lift_m is not None and a.lift_m < self.min_lift_m):
+            a.cause = "slip_drop"
+            a.detail = (
+                "not between the fingers at the set-down point" if held is None else f"lift {a.lift_m:.3f} m"
+            )
+            rec.event(a.cause)
+            if not self._run(a, rec, "transfer", TimeWindow(tr, t_set, tr.duration)):
+                self._recover(rec)
+                return
+            self._retreat(a, rec, plan)
+            return
+        wanted = a.target_class if order is None else None
+        ok_class = (
+            order.wants(a.held_class) if order is not None else (wanted is None or a.held_class == wanted)
+        )
+        if not self._run(a, rec, "transfer", TimeWindow(tr, t_set, tr.duration)):
+            self._recover(rec)
+            return
+        if not ok_class:
+            a.cause = "wrong_class"
+            a.detail = (
+                f"lifted a {a.held_class}, wanted {wanted or sorted(order.unfilled())}; returned to the tray"
+            )
+            rec.event(a.cause + ": " + a.detail)
+            self._return_to_tray(a, rec)
+            return
+        robot.open_gripper(None)
+        self._hold(self.settle_s)
+        self._retreat(a, rec, plan)
+        in_box = set(self.cell.objects_in_box())
+        if held in in_box:
+            a.success = True
+            if order is not None:
+                order.add(a.held_class)
+        else:
+            a.cause = a.cause or "not_in_box"
+            a.detail = a.detail or "released above the box but it did not end inside"
+        a.timings_ms["execute_wall"] = (time.perf_counter() - t_exec) * 1e3
+
+    def _retreat(self, a, rec, plan) -> None:
+        if not self._run(a, rec, "retreat", plan.retreat):
+            self._recover(rec)
+
+    def _return_to_tray(self, a, rec) -> None:
+        """Carry a wrong drug back over the tray and let it go there (never into the box)."""
+        T = self.motion.kin.forward(self.robot.state().q)
+        drop = T.copy()
+        drop[:3, 3] = (
+            self.motion.T_base_world[:3, :3] @ np.array([0.0, 0.0, 0.12]) + self.motion.T_base_world[:3, 3]
+        )
+        try:
+            traj, _ = self.motion.move_to(self.robot.state().q, drop, "return_to_tray")
+            if self._run(a, rec, "return_to_tray", traj):
+                self.robot.open_gripper(None)
+                self._hold(self.settle_s)
+        except (IKError, PlanningError) as err:
+            rec.event(f"return to tray failed: {err}")
+        a.cause = "wrong_class"
+        self._recover(rec)
+
+    # -- one episode --------------------------------------------------------------------------------
+    def run(self, seed: int, order_text: str | None = None, classes=None) -> EpisodeResult:
+        from .recording import EpisodeRecorder
+
+        t_wall = time.perf_counter()
+        self.cell.reset(seed, n_drugs=self.n_drugs, classes=classes)
+        self.home = np.asarray(self.robot.state().q, dtype=float)
+        self.classes = {int(g): str(c) for g, c in self.cell.instance_classes().items()}
+        present = set(self.cell.objects_in_tray())
+        order = Order.parse(order_text, sorted(set(s for s in self.pipe.selector.specs)))
+        rec = self.recorder_factory(seed) if self.recorder_factory else EpisodeRecorder(None)
+        rec.event(
+            f"episode seed {seed}: {len(present)} drugs {sorted(self.classes.values())}"
+            + (f", order {order_text}" if order else "")
+        )
+        sim0 = self.cell.sim_time_s
+        attempts: list[Attempt] = []
+        consecutive, empty_looks, blocked, end, loop_errors = 0, 0, set(), "", 0
+        while True:
+            if not set(self.cell.objects_in_tray()):
+                end = "tray_empty"
+                break
+            if order is not None and order.done:
+                end = "order_filled"
+                break
+            n_grasps = sum(a.kind == "grasp" for a in attempts)
+            if n_grasps >= self.max_attempts:
+                end = "max_attempts"
+                break
+            a = Attempt(seed, len(attempts), sim_start_s=self.cell.sim_time_s - sim0)
+            t0, s0 = time.perf_counter(), self.cell.sim_time_s
+            fired0 = dict(self.faults.fired) if self.faults is not None else {}
+            try:
+                self._attempt(a, rec, blocked, order)
+            except NothingFound as err:
+                a.kind = "perception"
+                msg = str(err)
+                fired = self._fired_since(fired0)
+                a.cause = (
+                    "model_returned_nothing"
+                    if "model_empty" in fired
+                    else "bad_depth"
+                    if "depth" in msg
+                    else "no_grasp"
+                    if "graspable" in msg
+                    else "no_instance"
+                )
+                a.detail = msg
+            except GraspPoseError as err:
+                a.cause, a.detail = "bad_depth", str(err)
+            except IKError as err:
+                a.cause, a.detail = "ik_failure", str(err)
+            except PlanningError as err:
+                a.cause, a.detail = "plan_infeasible", str(err)
+            except Exception as err:  # noqa: BLE001 -- the loop never crashes: record and end the episode
+                a.cause, a.detail = f"error: {type(err).__name__}: {err}", traceback.format_exc(limit=8)
+                loop_errors += 1
+            a.faults = self._fired_since(fired0)
+            a.sim_time_s = self.cell.sim_time_s - s0
+            a.wall_s = time.perf_counter() - t0
+            attempts.append(a)
+            self.log({"type": "attempt", **asdict(a)})
+            rec.event(f"attempt {a.index}: {'success' if a.success else a.cause} {a.detail[:200]}")
+            if a.cause.startswith("error"):
+                end = "error"
+                break
+            if a.kind == "perception":
+                empty_looks += 1
+                if empty_looks > self.perceive_retries:
+                    end = "nothing_graspable" if order is None else "order_unfillable"
+                    break
+                continue
+            empty_looks = 0
+            if a.success:
+                consecutive, blocked = 0, set()
+                continue
+            if a.cause in ("ik_failure", "plan_infeasible", "no_grasp") and a.target_group is not None:
+                blocked.add(a.target_group)
+            consecutive += 1
+            if consecutive >= self.max_failures:
+                end = "two_failures"
+                break
+        in_box = set(self.cell.objects_in_box())
+        per_class: dict[str, list[int]] = {}
+        for a in attempts:
+            if a.kind == "grasp":
+                c = a.held_class or a.target_class or "?"
+                per_class.setdefault(c, [0, 0])
+                per_class[c][0] += int(a.success)
+                per_class[c][1] += 1
+        causes: dict[str, int] = {}
+        for a in attempts:
+            if a.cause:
+                causes[classify(a.cause)] = causes.get(classify(a.cause), 0) + 1
+        wrong = sum(1 for g in in_box if order is not None and self.classes.get(g) not in order.requested)
+        result = EpisodeResult(
+            seed=seed,
+            n_objects=len(present),
+            classes=sorted(self.classes.values()),
+            attempts=sum(a.kind == "grasp" for a in attempts),
+            successes=sum(a.success for a in attempts),
+            removed=len(in_box & present),
+            wrong_in_box=wrong,
+            end=end,
+            sim_time_s=self.cell.sim_time_s - sim0,
+            wall_s=time.perf_counter() - t_wall,
+            order=order.requested if order else None,
+            unfilled=order.unfilled() if order else None,
+            per_class=per_class,
+            causes=causes,
+            loop_errors=loop_errors,
+            rrd=rec.path,
+        )
+        rec.event(
+            f"episode end: {end}; {result.successes}/{result.attempts} grasps, {result.removed}/"
+            f"{result.n_objects} removed" + (f"; {order.describe()}" if order else "")
+        )
+        rec.close()
+        return result
+
+    def _fired_since(self, before: dict) -> list:
+        """The faults injected since the ``before`` snapshot of ``faults.fired``."""
+        if self.faults is None:
+            return []
+        return sorted(k for k, n in self.faults.fired.items() if n > before.get(k, 0))

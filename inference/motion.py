@@ -1,0 +1,240 @@
+"""Pick-and-place motions of the UR5: TCP poses -> IK -> 3-5-3 trajectories that pass the exact limit check.
+
+One pick is three time-optimal 3-5-3 trajectories (``inference.Planner``; paper, "Framework for robotic arm
+trajectory planning"), all in the robot base frame and all checked by ``planner.constraints.check`` (joint
+range, velocity, acceleration, the 250 mm/s TCP cap) before they are handed to the robot:
+
+- approach: start (the current pose, above the box) -> a via point at safe height -> pre-grasp (``approach_m``
+  above the grasp) -> grasp. The last segment is a cubic along a joint-space line (h3 = θ3 + c (τ − t3)³):
+  the descent onto the drug;
+- transfer (the paper's): start = grasp, lift-off ``lift_m`` above it, set-down ``set_down_m`` above the
+  place pose, goal = place (the drop-in pose above the dispensing box); h1 and h3 are again joint lines;
+- retreat: place -> ``retreat_m`` straight up (collinear waypoints), where the next capture happens.
+
+A parallel jaw is symmetric under a half turn, so every pose offers its yaw + 180° IK solutions too, and the
+one nearest the previous waypoint is taken (no wrist unwinding).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .kinematics import UR5, IKError, choose_nearest, rot_z
+from .planner.constraints import check
+from .planner.planner import Planner, PlanningError
+
+FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # half turn about the TCP z axis
+
+
+@dataclass
+class MotionParams:
+    """``pipeline.motion`` in config (metres)."""
+
+    approach_m: float = 0.08  # pre-grasp height above the grasp
+    tip_clearance_m: float = (
+        0.011  # lowest TCP height above the tray floor (finger tips 10 mm beyond the TCP)
+    )
+    lift_m: float = 0.10  # lift-off above the grasp
+    set_down_m: float = 0.06  # set-down above the place pose
+    place_clearance_m: float = 0.03  # drug bottom above the box rim at the place pose
+    min_lift_m: float = 0.06  # the place pose is at least this far above the grasp (success needs >= 5 cm)
+    retreat_m: float = 0.08  # straight up after the release (the capture pose)
+    via_height_m: float = 0.20  # lowest TCP height of the approach's via point above the tray floor
+
+    @classmethod
+    def from_config(cls, cfg) -> MotionParams:
+        cfg = dict(cfg or {})
+        from datasets.errors import ConfigError
+
+        bad = sorted(set(cfg) - set(cls.__dataclass_fields__))
+        if bad:
+            raise ConfigError(
+                f"pipeline.motion: unknown key(s) {bad}; known: {sorted(cls.__dataclass_fields__)}"
+            )
+        return cls(**{k: float(v) for k, v in cfg.items()})
+
+
+@dataclass
+class PickPlan:
+    """The three checked trajectories of one pick and what they were planned from."""
+
+    approach: object  # planner Trajectory
+    transfer: object
+    retreat: object
+    waypoints: dict[str, np.ndarray]  # name -> (4, 6) joint waypoints
+    poses_base: dict[str, np.ndarray]  # name -> 4x4 TCP pose in the base frame
+    plan_wall_s: dict[str, float] = field(default_factory=dict)
+    durations: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class TimeWindow:
+    """The part [t0, t1] of a trajectory, as a trajectory (``sample``, ``duration``): a thin adapter so the
+    loop can act at a time inside a planned motion (the slip fault opens the jaws during the lift)."""
+
+    trajectory: object
+    t0: float
+    t1: float
+
+    @property
+    def duration(self) -> float:
+        return self.t1 - self.t0
+
+    def sample(self, times):
+        return self.trajectory.sample(np.clip(np.asarray(times, dtype=float) + self.t0, self.t0, self.t1))
+
+    def sample_at_rate(self, rate_hz: float):
+        t = np.arange(0.0, self.duration + 0.5 / rate_hz, 1.0 / rate_hz)
+        t[-1] = min(t[-1], self.duration)
+        return (t, *self.sample(t))
+
+
+class MotionPlanner:
+    """IK + 3-5-3 planning + the exact check for the pick motions; knows the base pose and the box."""
+
+    def __init__(
+        self,
+        planner: Planner,
+        kinematics: UR5,
+        T_world_base: np.ndarray,
+        box_place_world,
+        box_rim_z: float,
+        floor_z: float = 0.0,
+        params: MotionParams | None = None,
+    ):
+        self.planner = planner
+        self.kin = kinematics
+        self.T_world_base = np.asarray(T_world_base, dtype=float)
+        self.T_base_world = np.linalg.inv(self.T_world_base)
+        self.box_place_world = np.asarray(box_place_world, dtype=float).reshape(3)
+        self.box_rim_z = float(box_rim_z)
+        self.floor_z = float(floor_z)
+        self.p = params or MotionParams()
+        self.limits = planner.limits
+
+    # -- poses --------------------------------------------------------------------------------------
+    def to_base(self, T_world: np.ndarray) -> np.ndarray:
+        return self.T_base_world @ T_world
+
+    def ik(self, T_base: np.ndarray, reference) -> np.ndarray:
+        """The IK solution (either half-turn of the jaw) nearest ``reference``; raises IKError."""
+        sols = []
+        for T in (T_base, T_base @ FLIP):
+            try:
+                sols.append(self.kin.inverse(T))
+            except IKError:
+                continue
+        if not sols:
+            raise IKError("IK: the pose is out of reach of the UR5 (no real solution)")
+        return choose_nearest(
+            np.concatenate(sols), reference, self.limits.position_min, self.limits.position_max
+        )
+
+    def plan(self, waypoints: np.ndarray, what: str) -> tuple[object, float]:
+        """The planner's trajectory through (4, 6) waypoints, re-checked exactly; (trajectory, wall s)."""
+        import time
+
+        t0 = time.perf_counter()
+        traj = self.planner.plan(waypoints)
+        wall = time.perf_counter() - t0
+        report = check(traj, self.limits, self.planner.tcp)
+        if not report.ok:
+            raise PlanningError(f"{what}: the planned trajectory fails the exact check: {report.violations}")
+        return traj, wall
+
+    def _line(self, T_from: np.ndarray, T_to: np.ndarray, q_from) -> np.ndarray:
+        """Four joint waypoints on the straight TCP line T_from -> T_to (positions at 0, 1/3, 2/3, 1)."""
+        qs, ref = [], np.asarray(q_from, dtype=float)
+        for s in (0.0, 1 / 3, 2 / 3, 1.0):
+            T = T_from.copy()
+            T[:3, 3] = (1 - s) * T_from[:3, 3] + s * T_to[:3, 3]
+            ref = ref if s == 0.0 else self.ik(T, ref)
+            qs.append(ref)
+        return np.asarray(qs)
+
+    def place_pose_world(self, T_world_grasp: np.ndarray, hang_m: float) -> np.ndarray:
+        """The drop-in pose above the box: the yaw turned with the base (no wrist turn), the drug's bottom
+        ``place_clearance_m`` above the rim, and at least ``min_lift_m`` above the grasp."""
+        g_b = self.to_base(T_world_grasp)
+        place_b = self.T_base_world @ np.r_[self.box_place_world, 1.0]
+        turn = np.arctan2(place_b[1], place_b[0]) - np.arctan2(g_b[1, 3], g_b[0, 3])
+        T = np.eye(4)
+        T[:3, :3] = self.T_world_base[:3, :3] @ rot_z(turn) @ g_b[:3, :3]
+        z = max(self.box_rim_z + hang_m + self.p.place_clearance_m, T_world_grasp[2, 3] + self.p.min_lift_m)
+        T[:3, 3] = [self.box_place_world[0], self.box_place_world[1], z]
+        return T
+
+    def grasp_pose_world(self, T_world_tcp: np.ndarray) -> np.ndarray:
+        """The TCP at the grasp (``grasp_to_world``'s pose), never lower than ``tip_clearance_m`` above the floor."""
+        T = np.array(T_world_tcp, dtype=float)
+        T[2, 3] = max(T[2, 3], self.floor_z + self.p.tip_clearance_m)
+        return T
+
+    # -- plans --------------------------------------------------------------------------------------
+    def pick(self, q_start, T_world_grasp: np.ndarray) -> PickPlan:
+        """Approach, transfer and retreat for a grasp pose (world, TCP top-down); raises IKError/PlanningError."""
+        q_start = np.asarray(q_start, dtype=float)
+        up = lambda T, dz: T @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -dz], [0, 0, 0, 1.0]])  # noqa: E731
+        # TCP z points down, so "up" in the world is -z of the TCP for a top-down pose
+        hang = max(T_world_grasp[2, 3] - self.floor_z, 0.0) + 0.01  # the drug below the TCP, at most
+        g_w = T_world_grasp
+        pre_w, lift_w = up(g_w, self.p.approach_m), up(g_w, self.p.lift_m)
+        place_w = self.place_pose_world(g_w, hang)
+        set_w, retreat_w = up(place_w, self.p.set_down_m), up(place_w, self.p.retreat_m)
+        start_b = self.kin.forward(q_start)
+        g_b, pre_b, lift_b = self.to_base(g_w), self.to_base(pre_w), self.to_base(lift_w)
+        place_b, set_b, retreat_b = self.to_base(place_w), self.to_base(set_w), self.to_base(retreat_w)
+        via_b = pre_b.copy()
+        via_b[:3, 3] = 0.5 * (start_b[:3, 3] + pre_b[:3, 3])
+        via_w_z = (self.T_world_base @ np.r_[via_b[:3, 3], 1.0])[2]
+        via_b[:3, 3] += self.T_base_world[:3, :3] @ np.array(
+            [0, 0, max(0.0, self.floor_z + self.p.via_height_m - via_w_z)]
+        )
+        q_via = self.ik(via_b, q_start)
+        q_pre = self.ik(pre_b, q_via)
+        q_grasp = self.ik(g_b, q_pre)
+        q_lift = self.ik(lift_b, q_grasp)
+        q_set = self.ik(set_b, q_lift)
+        q_place = self.ik(place_b, q_set)
+        wp = {
+            "approach": np.stack([q_start, q_via, q_pre, q_grasp]),
+            "transfer": np.stack([q_grasp, q_lift, q_set, q_place]),
+            "retreat": self._line(place_b, retreat_b, q_place),
+        }
+        trajs, walls = {}, {}
+        for name, q in wp.items():
+            trajs[name], walls[name] = self.plan(q, name)
+        return PickPlan(
+            trajs["approach"],
+            trajs["transfer"],
+            trajs["retreat"],
+            wp,
+            {
+                "start": start_b,
+                "via": via_b,
+                "pre": pre_b,
+                "grasp": g_b,
+                "lift": lift_b,
+                "set_down": set_b,
+                "place": place_b,
+                "retreat": retreat_b,
+            },
+            walls,
+            {k: float(t.duration) for k, t in trajs.items()},
+        )
+
+    def move_to(self, q_start, T_base_goal: np.ndarray, what: str, rise_m: float = 0.08):
+        """A checked 3-5-3 from ``q_start`` to a pose: straight up ``rise_m``, across, to the goal
+        (recoveries, returning a wrong drug to the tray)."""
+        q_start = np.asarray(q_start, dtype=float)
+        s = self.kin.forward(q_start)
+        lift = s.copy()
+        lift[:3, 3] += self.T_base_world[:3, :3] @ np.array([0, 0, rise_m])
+        above = T_base_goal.copy()
+        above[:3, 3] += self.T_base_world[:3, :3] @ np.array([0, 0, rise_m])
+        q1 = self.ik(lift, q_start)
+        q2 = self.ik(above, q1)
+        q3 = self.ik(T_base_goal, q2)
+        return self.plan(np.stack([q_start, q1, q2, q3]), what)

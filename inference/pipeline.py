@@ -1,0 +1,326 @@
+"""``Pipeline``: the paper's multi-stage pick (Method, Fig. 1): SR -> YOLO-EASB -> grasp selection -> IAFFGA-Net
+-> 3-D grasp -> IK -> 3-5-3 planning -> execution, behind the ``Camera`` and ``Robot`` interfaces.
+
+Stages (``conf/pipeline/*.yaml``), each switchable for the paper's Table 4 rows:
+
+- ``sr.where``: ``off`` | ``frame`` (the camera's 320x240 stream super-resolved to 640x480 before segmentation,
+  the paper) | ``crop`` (bicubic frame for segmentation; the target's 160x160 low-res crop super-resolved to
+  the grasp net's 320x320 input). The low-res stream is the frame downscaled by the model card's scale;
+- ``segmentation``: ``inference.Segmenter`` over its model card; off -> grasp detection on the full scene;
+- ``selection.method``: ``score`` (``inference.selection``, the mask-completeness grasp score) | ``oracle``
+  (the simulator's on_top / completeness) | ``confidence`` (the detector's score);
+- grasp detection: ``inference.grasp_detector.GraspDetector`` on the isolated target crop (or the letterboxed
+  full scene when segmentation is off).
+
+``perception=oracle`` replaces the learned stages with the simulator's ground truth (masks, completeness,
+grasps: ``SimCell.ground_truth()``), so the execution stack is measured on its own. Models load from
+ONNX + model card only; nothing here imports ``training``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from datasets.errors import ConfigError
+
+from .camera import Frame
+from .grasp_pose import Grasp2D, Grasp3D, GraspPoseError, grasp_to_world
+from .selection import GraspSelector, Instance, Score, SelectionWeights, oracle_rank
+
+PERCEPTIONS = ("oracle", "learned")
+SR_PLACES = ("off", "frame", "crop")
+SELECTIONS = ("auto", "score", "oracle", "confidence")
+
+
+class NothingFound(RuntimeError):
+    """Perception found no instance / no grasp (a model returning nothing, an empty tray)."""
+
+
+@dataclass
+class Perception:
+    """One capture and what the stages made of it."""
+
+    frame: Frame
+    image: np.ndarray  # (H, W, 3) the full-frame image the stages saw (after frame SR when on)
+    instances: list[Instance]
+    scores: list[Score] | None
+    ranking: list[int]  # instance indices, best first
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class Target:
+    """The chosen drug and its grasp."""
+
+    index: int  # into Perception.instances (-1: full-scene grasp with segmentation off)
+    instance: Instance | None
+    grasp2d: Grasp2D
+    grasp3d: Grasp3D | None = None
+
+
+def _pick_oracle_grasp(inst: Instance) -> Grasp2D | None:
+    """The simulator's best candidate: collision-free and uncovered first, then nearest the mask centre."""
+    if not inst.grasps:
+        return None
+    ys, xs = np.nonzero(inst.mask)
+    c = np.array([xs.mean(), ys.mean()]) if xs.size else np.zeros(2)
+
+    def key(g):
+        d = float(np.hypot(*(np.asarray(g["center_px"]) - c)))
+        return (not g.get("collision_free", True), not g.get("on_top", True), d)
+
+    return Grasp2D.from_meta(min(inst.grasps, key=key))
+
+
+def _card(models_dir: Path, name: str | None) -> Path | None:
+    if not name:
+        return None
+    p = Path(name)
+    p = p if p.is_absolute() or p.exists() else models_dir / p
+    return p if p.suffix == ".json" else p.with_suffix(".json")
+
+
+class Pipeline:
+    """Perception and motion of one pick; the episode loop (``inference.episode``) drives it."""
+
+    def __init__(
+        self,
+        cfg,
+        camera,
+        robot,
+        motion,
+        catalog,
+        ground_truth: Callable[[], list[dict]] | None = None,
+        faults=None,
+    ):
+        self.cfg = cfg
+        self.camera, self.robot, self.motion = camera, robot, motion
+        self.perception = str(cfg.get("perception", "oracle"))
+        if self.perception not in PERCEPTIONS:
+            raise ConfigError(f"perception: {self.perception!r} is not one of {PERCEPTIONS}")
+        stages = cfg.get("stages") or {}
+        where = (stages.get("sr") or {}).get("where", "off")
+        self.sr_where = (
+            "off" if where is False or where is None else str(where)
+        )  # YAML reads a bare off as False
+        if self.sr_where not in SR_PLACES:
+            raise ConfigError(f"pipeline.stages.sr.where: {self.sr_where!r} is not one of {SR_PLACES}")
+        self.use_segmentation = bool(stages.get("segmentation", True))
+        sel = dict(cfg.get("selection") or {})
+        self.selection = str(sel.get("method", "score"))
+        if self.selection not in SELECTIONS:
+            raise ConfigError(f"pipeline.selection.method: {self.selection!r} is not one of {SELECTIONS}")
+        if self.selection == "auto":
+            self.selection = "oracle" if self.perception == "oracle" else "score"
+        self.selector = GraspSelector(catalog, SelectionWeights.from_config(sel))
+        g = dict(cfg.get("grasp") or {})
+        self.margin_m = float(g.get("margin_m", 0.01))
+        self.stroke_m = float(g.get("stroke_m", 0.085))
+        self.top_k = int(g.get("top_k", 3))
+        self.ground_truth = ground_truth
+        self.faults = faults
+        self.segmenter = self.detector = self.sr = None
+        if self.perception == "oracle":
+            self.sr_where = "off"  # SR only feeds the learned stages the oracle replaces
+            if ground_truth is None:
+                raise ConfigError("perception=oracle needs the simulator's ground truth (a SimCell)")
+        else:
+            self._load_models(cfg)
+
+    # -- models -------------------------------------------------------------------------------------
+    def _load_models(self, cfg) -> None:
+        models = cfg.get("models") or {}
+        root = Path(models.get("dir", "models"))
+        threads = int(models.get("threads", 2))
+        seg_card, grasp_card = _card(root, models.get("segmenter")), _card(root, models.get("grasp"))
+        sr_card = _card(root, models.get("sr"))
+        missing = [
+            f"{k} ({p})"
+            for k, p, need in (
+                ("models.segmenter", seg_card, self.use_segmentation),
+                ("models.grasp", grasp_card, True),
+                ("models.sr", sr_card, self.sr_where != "off"),
+            )
+            if need and (p is None or not p.is_file())
+        ]
+        if missing:
+            raise ConfigError(
+                f"perception=learned: model card(s) not found: {', '.join(missing)}; export them with "
+                "`python -m training.export checkpoint=... out=models/`, or run with perception=oracle"
+            )
+        if self.use_segmentation:
+            from .segmenter import Segmenter
+
+            self.segmenter = Segmenter.from_card(seg_card, threads=threads)
+        from .grasp_detector import GraspDetector
+
+        self.detector = GraspDetector.from_card(grasp_card, threads=threads)
+        if self.sr_where != "off":
+            from .super_resolution import SuperResolver
+
+            self.sr = SuperResolver(sr_card.with_suffix(".onnx"), sr_card, threads=threads)
+
+    # -- perception ---------------------------------------------------------------------------------
+    def _low_res(self, rgb: np.ndarray) -> np.ndarray:
+        h, w = rgb.shape[:2]
+        k = self.sr.scale
+        return cv2.resize(rgb, (w // k, h // k), interpolation=cv2.INTER_AREA)
+
+    def perceive(self, exclude: Callable[[Instance], bool] | None = None) -> Perception:
+        """Capture, segment (or read the ground truth) and rank; ``exclude`` drops instances (e.g. an order's
+        other classes, targets that just failed to plan). Raises NothingFound when no instance is left."""
+        t = {}
+        t0 = time.perf_counter()
+        frame = self.camera.capture()
+        frame.check()
+        if self.faults is not None and self.faults.fire("depth"):
+            frame.depth_m = np.full_like(frame.depth_m, np.nan)
+        t["capture"] = (time.perf_counter() - t0) * 1e3
+        image = frame.rgb
+        if self.sr_where == "frame":
+            t0 = time.perf_counter()
+            image = self.sr(self._low_res(frame.rgb))
+            t["sr"] = (time.perf_counter() - t0) * 1e3
+        elif self.sr_where == "crop":
+            lr = self._low_res(frame.rgb)
+            image = cv2.resize(lr, frame.rgb.shape[1::-1], interpolation=cv2.INTER_CUBIC)
+        t0 = time.perf_counter()
+        instances = self._instances(image)
+        t["segmentation"] = (time.perf_counter() - t0) * 1e3
+        if self.faults is not None and self.faults.fire("model_empty"):
+            instances = []
+        if exclude is not None:
+            instances = [i for i in instances if not exclude(i)]
+        if not instances and (self.use_segmentation or self.perception == "oracle"):
+            raise NothingFound("perception: no drug instance found in the frame")
+        t0 = time.perf_counter()
+        scores = None
+        if not instances:
+            ranking = []
+        elif self.selection == "score":
+            scores = self.selector.score(instances, image, frame.depth_m, frame.K, frame.T_world_cam)
+            ranking = self.selector.rank(scores)
+        elif self.selection == "oracle":
+            if instances[0].completeness is None:
+                raise ConfigError(
+                    "pipeline.selection.method=oracle needs perception=oracle (ground-truth completeness)"
+                )
+            ranking = oracle_rank(instances)
+        else:
+            ranking = sorted(range(len(instances)), key=lambda k: -instances[k].score)
+        t["selection"] = (time.perf_counter() - t0) * 1e3
+        return Perception(frame, image, instances, scores, ranking, t)
+
+    def _instances(self, image: np.ndarray) -> list[Instance]:
+        if self.perception == "oracle":
+            return [
+                Instance(
+                    np.asarray(d["mask"], bool),
+                    str(d["class"]),
+                    1.0,
+                    int(d["group_id"]),
+                    float(d["completeness"]),
+                    bool(d["on_top"]),
+                    list(d.get("grasps") or []),
+                )
+                for d in self.ground_truth()
+                if np.asarray(d["mask"]).any()
+            ]
+        if not self.use_segmentation:
+            return []
+        det = self.segmenter(image)
+        return [Instance(det.masks[i], det.class_names[i], float(det.scores[i])) for i in range(len(det))]
+
+    # -- grasp --------------------------------------------------------------------------------------
+    def _grasps_on(self, p: Perception, inst: Instance | None) -> list[Grasp2D]:
+        if self.perception == "oracle":
+            g = _pick_oracle_grasp(inst)
+            return [g] if g is not None else []
+        depth = p.frame.depth_m
+        if inst is None:
+            return list(self.detector.detect_on_scene(p.image, depth=depth, top_k=self.top_k))
+        if self.sr_where != "crop":
+            found = self.detector.detect_on_target(p.image, inst.mask, depth=depth, top_k=self.top_k)
+            return list(found) if found else []
+        from datasets.grasp_crop import isolate_target, target_problem
+
+        if target_problem(inst.mask):
+            return []
+        k = self.sr.scale
+        size = int(self.detector.input_size) if hasattr(self.detector, "input_size") else 320
+        lr = self._low_res(p.frame.rgb)
+        m_lr = cv2.resize(inst.mask.astype(np.uint8), lr.shape[1::-1], interpolation=cv2.INTER_NEAREST) > 0
+        crop = isolate_target(lr, m_lr, size=size // k)
+        big = self.sr(crop.image)
+        big_mask = cv2.resize(crop.mask.astype(np.uint8), (size, size), interpolation=cv2.INTER_NEAREST) > 0
+        big[~big_mask] = 0
+        out = []
+        ox, oy = crop.offset_xy
+        for g in self.detector.detect(big, top_k=self.top_k):
+            u, v = g.center_px
+            out.append(Grasp2D((u + ox * k, v + oy * k), g.angle_rad, g.width_px, g.score, g.jaw_size_px))
+        return out
+
+    def choose_target(self, p: Perception, reference_yaw: float = 0.0) -> tuple[Target, dict]:
+        """The best-ranked instance with a grasp that becomes a valid 3-D pose. Returns (target, timings);
+        raises NothingFound when no instance offers one (reasons in the message)."""
+        t0 = time.perf_counter()
+        reasons = []
+        order = p.ranking if p.instances else [-1]
+        t_pose = 0.0
+        for idx in order:
+            inst = p.instances[idx] if idx >= 0 else None
+            grasps = self._grasps_on(p, inst)
+            if not grasps:
+                reasons.append(f"{self._name(inst)}: no grasp")
+                continue
+            for g in grasps:
+                t1 = time.perf_counter()
+                try:
+                    g3 = grasp_to_world(
+                        g,
+                        p.frame.depth_m,
+                        p.frame.K,
+                        p.frame.T_world_cam,
+                        mask=None if inst is None else inst.mask,
+                        margin_m=self.margin_m,
+                        reference_yaw=reference_yaw,
+                        stroke_m=self.stroke_m,
+                    )
+                except GraspPoseError as err:
+                    reasons.append(f"{self._name(inst)}: {err}")
+                    continue
+                finally:
+                    t_pose += time.perf_counter() - t1
+                timings = {"grasp": (time.perf_counter() - t0 - t_pose) * 1e3, "pose": t_pose * 1e3}
+                return Target(idx, inst, g, g3), timings
+        raise NothingFound("no graspable target: " + "; ".join(reasons[:6]))
+
+    @staticmethod
+    def _name(inst: Instance | None) -> str:
+        if inst is None:
+            return "scene"
+        return f"{inst.class_name}#{inst.group_id}" if inst.group_id is not None else inst.class_name
+
+    # -- motion helpers -----------------------------------------------------------------------------
+    def reference_yaw(self) -> float:
+        """The current TCP's jaw-line angle in the world (for the half-turn choice of the next grasp)."""
+        T = self.motion.T_world_base @ self.robot.state().T_base_tcp
+        return float(math.atan2(T[1, 1], T[0, 1]))
+
+
+def grasp_rectangle(g: Grasp2D, jaw_px: float | None = None) -> np.ndarray:
+    """(5, 2) closed polyline of the grasp rectangle in pixels (length = width, height = jaw size)."""
+    c = np.asarray(g.center_px, float)
+    d = np.array([math.cos(g.angle_rad), math.sin(g.angle_rad)])
+    n = np.array([-d[1], d[0]])
+    a, b = g.width_px / 2, (jaw_px or g.jaw_size_px or g.width_px / 2) / 2
+    pts = [c - a * d - b * n, c + a * d - b * n, c + a * d + b * n, c - a * d + b * n]
+    return np.asarray(pts + pts[:1])

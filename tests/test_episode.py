@@ -1,0 +1,109 @@
+"""The clear-the-tray loop (inference.episode): class check, orders, faults. Fast tests run the real pipeline,
+IK and 3-5-3 planning on a kinematic stand-in of the cell (tests/fake_cell.py); the slow ones on the MuJoCo
+cell (inference.sim.cell.SimCell)."""
+
+import numpy as np
+import pytest
+from fake_cell import FakeCell
+from omegaconf import OmegaConf
+
+from inference.episode import EpisodeRunner
+from inference.orders import Order
+from inference.run import build_pipeline, load_config
+
+PILE = [("Amo", 0.05, 0.0, 0.3), ("Ban", -0.1, 0.05, 1.2), ("Cel", 0.12, -0.08, -0.4)]
+
+
+def _runner(cell, overrides=()):
+    cfg = load_config(["perception=oracle", "record=false", *overrides])
+    pipe = build_pipeline(cfg, cell, cell.layout)
+    log = []
+    return EpisodeRunner(cell, pipe, OmegaConf.to_container(cfg, resolve=True), log=log.append), log
+
+
+def test_clears_the_tray():
+    cell = FakeCell(PILE)
+    runner, log = _runner(cell)
+    res = runner.run(0)
+    assert res.end == "tray_empty" and res.successes == res.attempts == 3 and res.removed == 3
+    assert all(a["plan"]["transfer"]["duration_s"] > 0 for a in log)
+
+
+def test_class_check_rejects_a_wrong_drug():
+    """The perception believes drug 2 is an Amo; the lifted drug is a Ban: it never goes into the box."""
+    cell = FakeCell([("Ban", 0.05, 0.0, 0.3)], lie={1: "Amo"})
+    runner, log = _runner(cell)
+    res = runner.run(0, order_text="Amo:1")
+    assert log[0]["cause"] == "wrong_class" and log[0]["held_class"] == "Ban" and not log[0]["success"]
+    assert cell.objects_in_box() == [] and res.wrong_in_box == 0
+    assert cell.objects_in_tray() == [1]  # carried back to the tray
+    assert res.unfilled == {"Amo": 1}
+
+
+def test_order_that_cannot_be_filled_is_reported():
+    cell = FakeCell(PILE)
+    runner, log = _runner(cell)
+    res = runner.run(0, order_text="Amo:2,Ban:1")
+    assert res.end == "order_unfillable"
+    assert res.unfilled == {"Amo": 1}
+    assert sorted(cell.instance_classes()[g] for g in cell.objects_in_box()) == ["Amo", "Ban"]  # no Cel taken
+    assert any(a["kind"] == "perception" for a in log)
+
+
+def test_order_parsing():
+    order = Order.parse("Amo:2, Ban:1", ["Amo", "Ban", "Cel"])
+    assert order.requested == {"Amo": 2, "Ban": 1} and order.wants("Amo") and not order.wants("Cel")
+    order.add("Amo")
+    assert "NOT filled" in order.describe() and order.unfilled() == {"Amo": 1, "Ban": 1}
+    assert Order.parse(None, ["Amo"]) is None
+    with pytest.raises(ValueError, match="unknown drug class 'Xyz'"):
+        Order.parse("Xyz:1", ["Amo"])
+    with pytest.raises(ValueError, match="not an integer"):
+        Order.parse("Amo:two", ["Amo"])
+
+
+def test_faults_are_recorded_and_never_crash_the_loop():
+    """Every fault at 50 %: each failure has its cause, the loop ends by its protocol, never by an exception."""
+    causes, fired = set(), set()
+    for seed in range(6):
+        cell = FakeCell(PILE)
+        runner, log = _runner(cell, ["faults=all10", *[f"faults.{k}=0.5" for k in
+                                                       ("ik", "plan", "slip", "depth", "model_empty", "collision")]])
+        runner.faults.rng = np.random.default_rng(seed)
+        res = runner.run(seed)
+        assert res.loop_errors == 0 and res.end in ("tray_empty", "two_failures", "nothing_graspable", "max_attempts")
+        for a in log:
+            assert a["success"] or a["cause"], a
+            causes.add(a["cause"])
+            fired |= set(a["faults"])
+    assert {"ik_failure", "plan_infeasible", "model_returned_nothing", "bad_depth"} <= causes
+    assert fired >= {"ik", "plan", "depth", "model_empty"}
+
+
+@pytest.mark.slow
+def test_oracle_episode_on_the_mujoco_cell(tmp_path):
+    from inference.run import run
+
+    cfg = load_config(["perception=oracle", f"out={tmp_path}", "episodes=1", "seed=3", "progress=false"])
+    run(cfg)
+    from inference.report import read_jsonl
+
+    ep = read_jsonl(tmp_path / "episodes.jsonl")[0]
+    assert ep["n_objects"] == 10 and ep["loop_errors"] == 0
+    assert ep["removed"] >= 8 and ep["successes"] >= 8
+    assert (tmp_path / "summary.md").read_text().count("Table 5") == 1
+    assert list((tmp_path / "rrd").glob("*.rrd"))
+
+
+@pytest.mark.slow
+def test_faulted_episode_on_the_mujoco_cell(tmp_path):
+    from inference.report import read_jsonl
+    from inference.run import run
+
+    cfg = load_config(["perception=oracle", f"out={tmp_path}", "episodes=2", "seed=0", "faults=all10",
+                       "record=false", "progress=false"])
+    run(cfg)
+    eps = read_jsonl(tmp_path / "episodes.jsonl")
+    attempts = read_jsonl(tmp_path / "attempts.jsonl")
+    assert len(eps) == 2 and all(e["loop_errors"] == 0 for e in eps)
+    assert all(a["success"] or a["cause"] for a in attempts)

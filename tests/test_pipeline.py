@@ -1,0 +1,71 @@
+"""inference.pipeline + inference.motion: perception stages, grasp choice, IK and checked 3-5-3 pick motions."""
+
+import numpy as np
+import pytest
+from fake_cell import FakeCell
+
+from inference.pipeline import NothingFound, _pick_oracle_grasp
+from inference.planner.constraints import check
+from inference.run import build_pipeline, load_config
+from inference.selection import Instance
+
+
+@pytest.fixture
+def setup():
+    cell = FakeCell([("Amo", 0.05, 0.02, 0.3), ("Hyd", -0.12, -0.05, 1.0)])
+    return cell, build_pipeline(load_config(["perception=oracle"]), cell, cell.layout)
+
+
+def test_pick_motions_pass_the_exact_check_with_the_tcp_cap(setup):
+    cell, pipe = setup
+    p = pipe.perceive()
+    target, _ = pipe.choose_target(p)
+    m = pipe.motion
+    assert m.planner.tcp is not None and m.planner.limits.tcp_speed == pytest.approx(0.25)
+    T = m.grasp_pose_world(target.grasp3d.T_world_tcp)
+    plan = m.pick(cell.q, T)
+    for traj in (plan.approach, plan.transfer, plan.retreat):
+        rep = check(traj, m.limits, m.planner.tcp)
+        assert rep.ok and rep.max_tcp_speed <= 0.25 * (1 + 1e-9)
+    # the approach ends at the grasp, the transfer at the drop-in pose above the box
+    assert np.allclose(m.T_world_base @ m.kin.forward(plan.waypoints["approach"][-1]), T, atol=1e-6)
+    place = m.T_world_base @ m.kin.forward(plan.waypoints["transfer"][-1])
+    assert cell.layout.box.contains(np.r_[place[:2, 3], 0.01], margin_m=0.05)
+    assert place[2, 3] >= T[2, 3] + 0.05
+    # the descent (last cubic of the approach) runs along a joint line: nearly straight down
+    t = np.linspace(plan.approach.knots[2], plan.approach.duration, 50)
+    xy = (m.T_world_base @ m.kin.forward(plan.approach.sample(t)[0]))[:, :2, 3]
+    assert np.abs(xy - T[:2, 3]).max() < 0.01
+
+
+def test_selection_and_exclusion(setup):
+    cell, pipe = setup
+    p = pipe.perceive(exclude=lambda inst: inst.class_name == "Amo")
+    assert [i.class_name for i in p.instances] == ["Hyd"]
+    with pytest.raises(NothingFound):
+        pipe.perceive(exclude=lambda inst: True)
+
+
+def test_oracle_grasp_prefers_collision_free():
+    m = np.zeros((20, 20), bool)
+    m[5:15, 5:15] = True
+    g_bad = {"center_px": [10, 10], "angle_rad": 0.0, "width_px": 8, "collision_free": False, "on_top": True}
+    g_ok = {"center_px": [12, 10], "angle_rad": 1.0, "width_px": 8, "collision_free": True, "on_top": True}
+    g = _pick_oracle_grasp(Instance(m, "Amo", grasps=[g_bad, g_ok]))
+    assert g.center_px == (12.0, 10.0)
+    assert _pick_oracle_grasp(Instance(m, "Amo")) is None
+
+
+def test_learned_perception_without_models_is_a_clear_error(tmp_path):
+    cell = FakeCell([("Amo", 0.0, 0.0, 0.0)])
+    cfg = load_config(["perception=learned", f"pipeline.models.dir={tmp_path}"])
+    with pytest.raises(ValueError, match="models.segmenter .*not found|model card"):
+        build_pipeline(cfg, cell, cell.layout)
+
+
+def test_unknown_stage_values_are_rejected():
+    cell = FakeCell([("Amo", 0.0, 0.0, 0.0)])
+    with pytest.raises(ValueError, match="sr.where"):
+        build_pipeline(load_config(["pipeline.stages.sr.where=middle"]), cell, cell.layout)
+    with pytest.raises(ValueError, match="selection.method"):
+        build_pipeline(load_config(["pipeline.selection.method=best"]), cell, cell.layout)
