@@ -128,7 +128,9 @@ class CellLayout:
         box = BoxSpec(**{k: tuple(v) if isinstance(v, list | tuple) else v for k, v in box_cfg.items()})
         home = np.asarray(cfg.get("home_deg", np.rad2deg(cls.home_q)), dtype=float)
         if home.shape != (6,) or not np.all(np.isfinite(home)):
-            raise ConfigError(f"{source}: home_deg must be 6 finite joint angles in degrees, got {home.tolist()}")
+            raise ConfigError(
+                f"{source}: home_deg must be 6 finite joint angles in degrees, got {home.tolist()}"
+            )
         tool = np.asarray(cfg.get("tool_offset", cls.tool_offset), dtype=float)
         if tool.shape != (3,):
             raise ConfigError(f"{source}: tool_offset must be [x, y, z] metres, got {tool.tolist()}")

@@ -33,10 +33,12 @@ class ExecutionResult:
     ok: bool
     reason: str = ""  # "" when ok; else e.g. "collision: wrist_3 with tray_wall_xp", "tracking error ..."
     max_tcp_error_m: float = 0.0  # max |TCP(executed) - TCP(planned)| along the motion
-    collision: str | None = None  # "<arm geom> with <cell geom>" for the first arm contact with tray/box/table
+    # "<arm geom> with <cell geom>": the first arm contact with the tray / box / table
+    collision: str | None = None
     sim_time_s: float = 0.0  # duration of the motion (simulated seconds)
     max_joint_error_rad: float = 0.0
-    samples: dict = field(default_factory=dict)  # optional logged curves: t, q_planned, q, tcp ... (for rerun)
+    # optional curves for logging (rerun): t, q, q_ref, tcp, tcp_ref (world) at 50 Hz
+    samples: dict = field(default_factory=dict)
 
 
 @runtime_checkable

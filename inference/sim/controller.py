@@ -49,7 +49,9 @@ class JointTracker:
         jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in joint_names]
         self.qadr = np.array([model.jnt_qposadr[j] for j in jid])
         self.dadr = np.array([model.jnt_dofadr[j] for j in jid])
-        self.act = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in actuator_names])
+        self.act = np.array(
+            [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in actuator_names]
+        )
         self.damping = model.dof_damping[self.dadr].copy()
         self.lo = model.actuator_ctrlrange[self.act, 0].copy()
         self.hi = model.actuator_ctrlrange[self.act, 1].copy()
@@ -76,15 +78,18 @@ class JointTracker:
         mujoco.mj_mulM(self.model, d, self._res, self._acc)
         return self._res[self.dadr] + d.qfrc_bias[self.dadr] + self.damping * qd_ref
 
-    def step(self, q_ref, qd_ref, qdd_ref) -> None:
-        """One physics step tracking (q_ref, qd_ref, qdd_ref)."""
-        m, d = self.model, self.data
-        mujoco.mj_step1(m, d)
+    def apply(self, q_ref, qd_ref, qdd_ref) -> None:
+        """Set the motor torques for the current state (after ``mj_step1``), saturated at the torque limits."""
         tau = self.torque(q_ref, qd_ref, qdd_ref)
         clipped = np.clip(tau, self.lo, self.hi)
         self.saturated = bool(np.any(clipped != tau))
-        d.ctrl[self.act] = clipped
-        mujoco.mj_step2(m, d)
+        self.data.ctrl[self.act] = clipped
+
+    def step(self, q_ref, qd_ref, qdd_ref) -> None:
+        """One physics step tracking (q_ref, qd_ref, qdd_ref): mj_step1, the law, mj_step2."""
+        mujoco.mj_step1(self.model, self.data)
+        self.apply(q_ref, qd_ref, qdd_ref)
+        mujoco.mj_step2(self.model, self.data)
 
     def hold(self, q_ref, n_steps: int) -> None:
         zero = np.zeros(len(self.qadr))

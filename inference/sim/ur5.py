@@ -122,7 +122,8 @@ def add_ur5(spec: mujoco.MjSpec, layout: CellLayout, prefix: str = "ur5") -> tup
     """Add the arm at ``layout.T_world_base``; returns its handle and the flange body (mount the gripper on it)."""
     joints_cfg = layout.joints
     limit_deg = float(joints_cfg.get("position_limit_deg", 360.0))
-    limit = limit_deg if spec.compiler.degree else float(np.deg2rad(limit_deg))  # hinge ranges use the spec's unit
+    # hinge ranges are in the spec's angle unit (MjSpec defaults to degrees)
+    limit = limit_deg if spec.compiler.degree else float(np.deg2rad(limit_deg))
     torque = tuple(float(v) for v in joints_cfg.get("torque_limit_nm", TORQUE_LIMIT))
     armature = tuple(float(v) for v in joints_cfg.get("armature", (0.1,) * 3 + (0.02,) * 3))
     damping = tuple(float(v) for v in joints_cfg.get("damping", (1.0,) * 3 + (0.2,) * 3))

@@ -1,0 +1,266 @@
+"""``SimRobot``: the simulated UR5 + gripper behind the ``inference.robot.Robot`` interface.
+
+``execute(traj)`` steps MuJoCo at its 2 ms step while ``JointTracker`` follows the trajectory; every step it
+checks for arm contacts with the cell (tray, dispensing box, table: a UR protective stop holds the arm where
+it is and the motion is reported as failed, never raised) and the TCP error against the DH forward
+kinematics of the planned q(t). Rendering never happens here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from sim_datagen import gl  # noqa: F401
+
+from ..cell_layout import CellLayout
+from ..planner.limits import Limits
+from ..robot import ExecutionResult, RobotState
+from .controller import Gains, JointTracker, QuinticMove
+from .gripper import GripperHandle
+from .ur5 import ArmHandle
+
+import mujoco  # noqa: E402  isort: skip
+
+LIMITS_CONFIG = Path(__file__).resolve().parents[2] / "conf" / "planner" / "limits" / "ur5.yaml"
+LOG_EVERY = 10  # samples kept for the rerun log: every 10th step (50 Hz)
+
+
+def load_limits(path: Path = LIMITS_CONFIG) -> tuple[Limits, float]:
+    """The planner's UR5 limits (conf/planner/limits/ur5.yaml) and its TCP cap [m/s], for joint moves."""
+    with open(path) as fh:
+        doc = yaml.safe_load(fh)
+    limits = Limits.from_config(doc)
+    return limits, float((doc.get("tcp_speed") or {}).get("cap", 0.25))
+
+
+class SimRobot:
+    """The arm of a compiled cell model; ``model``/``data`` are shared with the ``SimCell``."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        arm: ArmHandle,
+        gripper: GripperHandle,
+        layout: CellLayout,
+        env_geoms: list[str],
+    ):
+        self.model, self.data, self.arm, self.layout = model, data, arm, layout
+        self.T_world_base = layout.T_world_base
+        self.T_base_world = layout.T_base_world
+        self.kinematics = layout.kinematics()
+        ctrl = layout.controller
+        self.tracker = JointTracker(
+            model,
+            data,
+            arm.joints,
+            arm.actuators,
+            Gains(float(ctrl.get("natural_frequency_hz", 10.0)), float(ctrl.get("damping_ratio", 1.0))),
+        )
+        self.gripper = gripper.bind(model, data)
+        self.stroke_m = gripper.params.stroke_m
+        self.settle_steps = int(round(float(ctrl.get("settle_s", 0.15)) / model.opt.timestep))
+        self.max_error_m = float(ctrl.get("max_tracking_error_m", 0.02))
+        self.limits, self.tcp_cap = load_limits()
+        self.tcp_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, arm.tcp_site)
+        # contact monitor: robot geoms (arm links, flange, optionally the gripper) x cell geoms
+        coll = layout.collision
+        robot_bodies = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in arm.link_bodies}
+        robot_bodies.add(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, arm.flange_body))
+        if coll.get("include_gripper", True):
+            robot_bodies |= self.gripper.body_ids
+        self._is_robot = np.isin(model.geom_bodyid, list(robot_bodies))
+        self._is_env = np.zeros(model.ngeom, bool)
+        for name in env_geoms:
+            self._is_env[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)] = True
+        self.stop_on_collision = bool(coll.get("stop_on_collision", True))
+        self.q_cmd = self.tracker.q  # the last commanded joint reference (held between motions)
+
+    # -- state ---------------------------------------------------------------------------------------
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    def tcp_world(self) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = self.data.site_xmat[self.tcp_site].reshape(3, 3)
+        T[:3, 3] = self.data.site_xpos[self.tcp_site]
+        return T
+
+    def state(self) -> RobotState:
+        mujoco.mj_kinematics(self.model, self.data)
+        return RobotState(
+            q=self.tracker.q,
+            qd=self.tracker.qd,
+            gripper_opening_m=self.gripper.opening(),
+            T_base_tcp=self.T_base_world @ self.tcp_world(),
+            time_s=self.time_s,
+        )
+
+    def set_joints_now(self, q) -> None:
+        """Teleport the arm to ``q`` at rest (initial states only)."""
+        self.data.qpos[self.tracker.qadr] = q
+        self.data.qvel[self.tracker.dadr] = 0.0
+        self.q_cmd = np.asarray(q, dtype=float).copy()
+        mujoco.mj_forward(self.model, self.data)
+
+    # -- contacts ------------------------------------------------------------------------------------
+    def arm_collision(self) -> str | None:
+        """'<robot geom> with <cell geom>' for the first robot contact with the tray / box / table, else None."""
+        d = self.data
+        if d.ncon == 0:
+            return None
+        g = d.contact.geom[: d.ncon]
+        hit = (self._is_robot[g[:, 0]] & self._is_env[g[:, 1]]) | (
+            self._is_robot[g[:, 1]] & self._is_env[g[:, 0]]
+        )
+        if not hit.any():
+            return None
+        a, b = g[int(np.argmax(hit))]
+        if not self._is_robot[a]:
+            a, b = b, a
+        return f"{self.model.geom(a).name} with {self.model.geom(b).name}"
+
+    # -- motion --------------------------------------------------------------------------------------
+    def execute(self, traj) -> ExecutionResult:
+        """Follow ``traj`` (``sample(t) -> q, qd, qdd`` and ``duration``), then hold its end for ``settle_s``."""
+        try:
+            duration = float(traj.duration)
+            q0 = traj.sample([0.0])[0][0]
+        except Exception as exc:  # noqa: BLE001  (any malformed trajectory object)
+            return ExecutionResult(False, f"invalid trajectory: {exc}")
+        if not np.isfinite(duration) or duration < 0 or q0.shape != (6,) or not np.all(np.isfinite(q0)):
+            return ExecutionResult(False, f"invalid trajectory: duration {duration}, start {q0}")
+        start_gap = float(np.abs(q0 - self.tracker.q).max())
+        if start_gap > 0.02:
+            return ExecutionResult(
+                False, f"trajectory starts {start_gap:.3f} rad away from the arm's current joint angles"
+            )
+        dt = self.model.opt.timestep
+        n_move = int(np.ceil(duration / dt))
+        t_rel = np.arange(n_move + self.settle_steps + 1) * dt
+        q_ref, qd_ref, qdd_ref = traj.sample(t_rel)
+        if not (np.all(np.isfinite(q_ref)) and np.all(np.isfinite(qd_ref)) and np.all(np.isfinite(qdd_ref))):
+            return ExecutionResult(False, "invalid trajectory: non-finite samples")
+        lo, hi = self.limits.position_min, self.limits.position_max
+        if np.any(q_ref < lo - 1e-9) or np.any(q_ref > hi + 1e-9):
+            return ExecutionResult(False, "invalid trajectory: outside the joint position limits")
+        tcp_ref = (self.T_world_base @ self.kinematics.forward(q_ref))[:, :3, 3]
+        return self._track(q_ref, qd_ref, qdd_ref, tcp_ref, t_rel)
+
+    def _track(self, q_ref, qd_ref, qdd_ref, tcp_ref, t_rel) -> ExecutionResult:
+        m, d, tr = self.model, self.data, self.tracker
+        t_start = self.time_s
+        max_err, max_jerr = 0.0, 0.0
+        log = {"t": [], "q": [], "q_ref": [], "tcp": [], "tcp_ref": []}
+        collision, reason = None, ""
+        n = len(t_rel)
+        i = 0
+        for i in range(n):
+            mujoco.mj_step1(m, d)  # kinematics, M, bias and contacts of the state at t_rel[i]
+            tcp = d.site_xpos[self.tcp_site]
+            err = float(np.linalg.norm(tcp - tcp_ref[i]))
+            max_err = max(max_err, err)
+            max_jerr = max(max_jerr, float(np.abs(d.qpos[tr.qadr] - q_ref[i]).max()))
+            if i % LOG_EVERY == 0:
+                log["t"].append(t_start + t_rel[i])
+                log["q"].append(d.qpos[tr.qadr].copy())
+                log["q_ref"].append(q_ref[i].copy())
+                log["tcp"].append(tcp.copy())
+                log["tcp_ref"].append(tcp_ref[i].copy())
+            hit = self.arm_collision()
+            if hit is not None and collision is None:
+                collision = hit
+                if self.stop_on_collision:
+                    reason = f"collision: {hit}"
+            if not np.isfinite(err):
+                reason = "physics diverged (non-finite state)"
+            elif err > self.max_error_m:
+                reason = f"tracking error {err * 1000:.1f} mm > {self.max_error_m * 1000:.0f} mm"
+            if reason:
+                mujoco.mj_step2(m, d)  # finish this step without new torques, then stop
+                break
+            tr.apply(q_ref[i], qd_ref[i], qdd_ref[i])
+            mujoco.mj_step2(m, d)
+        if reason:
+            if np.all(np.isfinite(d.qpos)):
+                self.q_cmd = tr.q  # protective stop: hold where the arm is
+                self.hold(self.settle_steps)
+        else:
+            self.q_cmd = q_ref[-1].copy()
+        samples = {k: np.asarray(v) for k, v in log.items()}
+        return ExecutionResult(
+            ok=not reason,
+            reason=reason,
+            max_tcp_error_m=max_err,
+            collision=collision,
+            sim_time_s=self.time_s - t_start,
+            max_joint_error_rad=max_jerr,
+            samples=samples,
+        )
+
+    def hold(self, n_steps: int) -> str | None:
+        """Hold ``q_cmd`` for ``n_steps`` physics steps; returns the first arm collision seen, if any."""
+        zero = np.zeros(6)
+        hit = None
+        for _ in range(int(n_steps)):
+            mujoco.mj_step1(self.model, self.data)
+            if hit is None:
+                hit = self.arm_collision()
+            self.tracker.apply(self.q_cmd, zero, zero)
+            mujoco.mj_step2(self.model, self.data)
+        return hit
+
+    def wait(self, seconds: float) -> None:
+        """Let physics run for ``seconds`` with the arm holding still."""
+        self.hold(int(round(seconds / self.model.opt.timestep)))
+
+    def move_joints(self, q_goal, duration_s: float | None = None) -> ExecutionResult:
+        """A rest-to-rest quintic joint move, within the UR5 joint limits and the 250 mm/s TCP cap
+        (``duration_s`` = None: the shortest such move; a given duration is stretched if it breaks them)."""
+        q_goal = np.asarray(q_goal, dtype=float).reshape(-1)
+        if q_goal.shape != (6,) or not np.all(np.isfinite(q_goal)):
+            return ExecutionResult(
+                False, f"move_joints: expected 6 finite joint angles, got {q_goal.tolist()}"
+            )
+        lo, hi = self.limits.position_min, self.limits.position_max
+        if np.any(q_goal < lo) or np.any(q_goal > hi):
+            return ExecutionResult(False, "move_joints: goal outside the joint position limits")
+        move = QuinticMove.within_limits(
+            self.q_cmd, q_goal, self.limits.velocity, self.limits.acceleration, self.kinematics, self.tcp_cap
+        )
+        if duration_s is not None and duration_s > move.duration:
+            move = QuinticMove(move.q0, move.q1, float(duration_s))
+        return self.execute(move)
+
+    # -- gripper -------------------------------------------------------------------------------------
+    def _settle_jaw(self, target: float | None, timeout_s: float = 1.0) -> None:
+        """Step (arm holding) until the jaw reaches ``target`` (or, closing, stops moving)."""
+        dt = self.model.opt.timestep
+        still, prev = 0, self.gripper.opening()
+        for _ in range(int(timeout_s / dt / 5)):
+            self.hold(5)
+            w = self.gripper.opening()
+            moving = abs(w - prev) / (5 * dt) > 1e-3
+            prev = w
+            still = 0 if moving else still + 1
+            if target is not None and abs(w - target) < 5e-4 and still >= 4:
+                return
+            if target is None and still >= 10:
+                return
+
+    def open_gripper(self, width_m: float | None = None) -> None:
+        w = self.stroke_m if width_m is None else float(np.clip(width_m, 0.0, self.stroke_m))
+        self.gripper.command_opening(w)
+        self._settle_jaw(w)
+
+    def close_gripper(self) -> float:
+        self.gripper.close()
+        self._settle_jaw(None)
+        return self.gripper.opening()
+
+
+__all__ = ["SimRobot", "load_limits"]
