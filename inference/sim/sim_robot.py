@@ -26,6 +26,7 @@ import mujoco  # noqa: E402  isort: skip
 
 LIMITS_CONFIG = Path(__file__).resolve().parents[2] / "conf" / "planner" / "limits" / "ur5.yaml"
 LOG_EVERY = 10  # samples kept for the rerun log: every 10th step (50 Hz)
+ALLOW_GRACE_STEPS = 100  # a contact present at a motion's start stays allowed until 0.2 s after it parts
 
 
 def load_limits(path: Path = LIMITS_CONFIG) -> tuple[Limits, float]:
@@ -108,20 +109,35 @@ class SimRobot:
         mujoco.mj_forward(self.model, self.data)
 
     # -- contacts ------------------------------------------------------------------------------------
-    def arm_collision(self) -> str | None:
-        """'<robot geom> with <cell geom>' for the first robot contact with the tray / box / table, else None."""
+    def contact_pairs(self) -> set[tuple[int, int]]:
+        """(robot geom, cell geom) pairs in contact now (robot = arm links, flange, gripper; cell = tray, box,
+        table)."""
         d = self.data
         if d.ncon == 0:
-            return None
+            return set()
         g = d.contact.geom[: d.ncon]
-        hit = (self._is_robot[g[:, 0]] & self._is_env[g[:, 1]]) | (
-            self._is_robot[g[:, 1]] & self._is_env[g[:, 0]]
-        )
-        if not hit.any():
+        fwd = self._is_robot[g[:, 0]] & self._is_env[g[:, 1]]
+        rev = self._is_robot[g[:, 1]] & self._is_env[g[:, 0]]
+        if not (fwd.any() or rev.any()):
+            return set()
+        return {(int(a), int(b)) for a, b in g[fwd]} | {(int(b), int(a)) for a, b in g[rev]}
+
+    def _new_collision(self, allowed: dict) -> str | None:
+        """The first contact pair not in ``allowed``: pairs already touching when a motion started (e.g. after
+        a protective stop) may persist, and flicker, while the arm backs off; ``allowed`` (pair -> steps
+        left) forgets a pair ``ALLOW_GRACE_STEPS`` after it parts, so touching it again later counts."""
+        pairs = self.contact_pairs()
+        for pair in list(allowed):
+            if pair in pairs:
+                allowed[pair] = ALLOW_GRACE_STEPS
+            else:
+                allowed[pair] -= 1
+                if allowed[pair] <= 0:
+                    del allowed[pair]
+        new = pairs - set(allowed)
+        if not new:
             return None
-        a, b = g[int(np.argmax(hit))]
-        if not self._is_robot[a]:
-            a, b = b, a
+        a, b = min(new)
         return f"{self.model.geom(a).name} with {self.model.geom(b).name}"
 
     # -- motion --------------------------------------------------------------------------------------
@@ -157,6 +173,8 @@ class SimRobot:
         max_err, max_jerr = 0.0, 0.0
         log = {"t": [], "q": [], "q_ref": [], "tcp": [], "tcp_ref": []}
         collision, reason = None, ""
+        mujoco.mj_forward(m, d)
+        allowed = dict.fromkeys(self.contact_pairs(), ALLOW_GRACE_STEPS)
         n = len(t_rel)
         i = 0
         for i in range(n):
@@ -171,7 +189,7 @@ class SimRobot:
                 log["q_ref"].append(q_ref[i].copy())
                 log["tcp"].append(tcp.copy())
                 log["tcp_ref"].append(tcp_ref[i].copy())
-            hit = self.arm_collision()
+            hit = self._new_collision(allowed)
             if hit is not None and collision is None:
                 collision = hit
                 if self.stop_on_collision:
@@ -206,10 +224,12 @@ class SimRobot:
         """Hold ``q_cmd`` for ``n_steps`` physics steps; returns the first arm collision seen, if any."""
         zero = np.zeros(6)
         hit = None
+        mujoco.mj_forward(self.model, self.data)
+        allowed = dict.fromkeys(self.contact_pairs(), ALLOW_GRACE_STEPS)
         for _ in range(int(n_steps)):
             mujoco.mj_step1(self.model, self.data)
             if hit is None:
-                hit = self.arm_collision()
+                hit = self._new_collision(allowed)
             self.tracker.apply(self.q_cmd, zero, zero)
             mujoco.mj_step2(self.model, self.data)
         return hit

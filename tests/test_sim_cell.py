@@ -1,0 +1,168 @@
+"""The simulated UR5 cell (issue 10, robot half): MJCF kinematics against the DH model, the tracking
+controller, one oracle pick, collision reporting, the frame convention and the camera view at home."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from datasets.errors import ConfigError
+from inference.camera import Camera
+from inference.cell_layout import load_layout
+from inference.grasp_pose import Grasp2D, grasp_to_world
+from inference.kinematics import UR5, IKError, choose_nearest, pose, rot_z, top_down
+from inference.planner.limits import Limits
+from inference.planner.planner import Planner, load_config
+from inference.planner.problems import Cell, random_problems
+from inference.robot import Robot
+
+mujoco = pytest.importorskip("mujoco")
+
+from inference.sim.cell import SimCell  # noqa: E402
+from inference.sim.controller import QuinticMove  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def cell():
+    c = SimCell.from_config({"cell": {"randomize_look": False, "depth_noise": False}})
+    c.reset(0, n_drugs=1)
+    yield c
+    c.close()
+
+
+def test_frame_convention_is_the_planner_studys_layout():
+    layout = load_layout()
+    np.testing.assert_allclose(layout.tray_centre_base, [0.45, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(layout.box_centre_base, [0.0, 0.45, 0.0], atol=1e-12)
+    c = Cell()
+    assert c.tray_centre == (0.45, 0.0, 0.0) and c.box_centre == (0.0, 0.45, 0.0)
+    # the whole tray floor is reachable top-down at every yaw (IK has a solution within the limits)
+    kin = layout.kinematics()
+    for x in np.linspace(-0.21, 0.21, 5):
+        for y in np.linspace(-0.15, 0.15, 4):
+            for yaw in np.deg2rad([-90, -45, 0, 45, 90]):
+                T = layout.T_base_world @ pose([x, y, 0.02], top_down(yaw))
+                choose_nearest(kin.inverse(T), layout.home)
+
+
+def test_mjcf_fk_matches_the_dh_model(cell):
+    m, d, arm = cell.model, cell.data, cell.arm
+    kin_flange, kin_tcp = UR5(), cell.layout.kinematics()
+    qadr = [m.joint(j).qposadr[0] for j in arm.joints]
+    flange, tcp = m.site(arm.flange_site).id, m.site(arm.tcp_site).id
+    gripper_tcp = m.site(cell.gripper_handle.tcp_site).id
+    saved = d.qpos.copy()
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for q in rng.uniform(-2 * np.pi, 2 * np.pi, (200, 6)):
+        d.qpos[qadr] = q
+        mujoco.mj_kinematics(m, d)
+        Tf = cell.T_world_base @ kin_flange.forward(q)
+        Tt = cell.T_world_base @ kin_tcp.forward(q)
+        worst = max(
+            worst, np.abs(d.site_xpos[flange] - Tf[:3, 3]).max(), np.abs(d.site_xpos[tcp] - Tt[:3, 3]).max()
+        )
+        np.testing.assert_allclose(d.site_xmat[tcp].reshape(3, 3), Tt[:3, :3], atol=1e-9)
+        np.testing.assert_allclose(d.site_xpos[gripper_tcp], Tt[:3, 3], atol=1e-9)  # E's TCP = the config's
+    d.qpos[:] = saved
+    mujoco.mj_forward(m, d)
+    assert worst < 1e-6
+
+
+def test_cell_implements_the_interfaces_and_home_leaves_the_view_clear(cell):
+    cell.reset(0, n_drugs=3)
+    assert isinstance(cell.camera, Camera) and isinstance(cell.robot, Robot)
+    frame = cell.camera.capture()
+    frame.check()
+    assert frame.rgb.shape == (480, 640, 3) and np.isfinite(frame.depth_m).all()
+    np.testing.assert_allclose(frame.T_world_cam[:3, 3], [0, 0, 0.65], atol=1e-9)
+    geom_map, _ = cell.renderer.segment_depth(cell.data)
+    robot_geoms = np.flatnonzero(cell.robot._is_robot)
+    assert not np.isin(geom_map, robot_geoms).any(), "the arm at home is in the camera's view"
+    gt = cell.ground_truth()
+    assert sorted(g["group_id"] for g in gt) == cell.objects_in_tray() == [1, 2, 3]
+    for g in gt:
+        assert g["mask"].sum() == g["visible_px"] > 0 and 0 < g["completeness"] <= 1.0
+    state = cell.robot.state()
+    np.testing.assert_allclose(state.q, cell.layout.home, atol=1e-3)
+    assert state.gripper_opening_m == pytest.approx(cell.gripper_params.stroke_m, abs=1e-3)
+
+
+def test_controller_tracks_a_planned_transfer_to_a_millimetre(cell):
+    cell.reset(1, n_drugs=1)
+    layout = cell.layout
+    kin = layout.kinematics()
+    q = random_problems(1, 4, kin, Limits.ur5())[0][0]
+    planner = Planner.from_config(
+        load_config("exact", [f"kinematics.tool_offset={list(layout.tool_offset)}"])
+    )
+    traj = planner.plan(q)
+    cell.robot.set_joints_now(q[0])
+    res = cell.robot.execute(traj)
+    assert res.ok, res.reason
+    assert res.sim_time_s >= traj.duration
+    assert res.max_tcp_error_m < 1e-3
+    np.testing.assert_allclose(cell.robot.state().T_base_tcp, kin.forward(q[3]), atol=1e-3)
+
+
+def _ik_near(kin, T_base, ref):
+    """IK nearest ``ref`` over both half-turn equivalents of a parallel-jaw grasp."""
+    flip = np.eye(4)
+    flip[:3, :3] = rot_z(np.pi)
+    sols = np.concatenate([kin.inverse(T_base), kin.inverse(T_base @ flip)])
+    return choose_nearest(sols, ref, -2 * np.pi, 2 * np.pi)
+
+
+def test_oracle_pick_of_an_isolated_box(cell):
+    cell.reset(2, classes=["Amo"])
+    (inst,) = cell.ground_truth()
+    frame = cell.camera.capture()
+    g = next(g for g in inst["grasps"] if g["collision_free"] and g["on_top"])
+    grasp = grasp_to_world(Grasp2D.from_meta(g), frame.depth_m, frame.K, frame.T_world_cam, inst["mask"])
+    robot, kin = cell.robot, cell.layout.kinematics()
+    T_grasp = cell.layout.T_base_world @ grasp.T_world_tcp
+    T_above = cell.layout.T_base_world @ grasp.pregrasp(0.10)
+    q_above = _ik_near(kin, T_above, robot.state().q)
+    q_grasp = _ik_near(kin, T_grasp, q_above)
+    z0 = cell.drug_positions()[0, 2]
+    robot.open_gripper(grasp.opening_m)
+    for step in (q_above, q_grasp):
+        res = robot.move_joints(step)
+        assert res.ok, res.reason
+    robot.close_gripper()
+    res = robot.move_joints(q_above)
+    assert res.ok, res.reason
+    robot.wait(0.5)
+    assert cell.held_object() == inst["group_id"]
+    assert cell.drug_positions()[0, 2] - z0 > 0.05  # lifted at least 5 cm between the fingers
+    assert cell.objects_in_tray() == []
+
+
+def test_arm_collision_with_the_tray_is_reported_not_raised(cell):
+    cell.reset(3, n_drugs=1)
+    robot, kin = cell.robot, cell.layout.kinematics()
+    # TCP 3 cm below the tray floor near a wall: the fingers hit the tray
+    T = cell.layout.T_base_world @ pose([0.18, 0.0, -0.03], top_down(0.0))
+    q_bad = _ik_near(kin, T, robot.state().q)
+    res = robot.move_joints(q_bad)
+    assert not res.ok and res.collision is not None and "collision" in res.reason
+    assert any(name in res.collision for name in ("tray", "table"))
+    assert np.all(np.isfinite(cell.data.qpos))
+    back = robot.move_joints(cell.layout.home)  # the cell stays usable
+    assert back.ok, back.reason
+
+
+def test_bad_inputs_get_clear_errors(cell):
+    with pytest.raises(ValueError, match="unknown class"):
+        cell.reset(0, classes=["Aspirin"])
+    bad = cell.robot.move_joints([np.nan] * 6)
+    assert not bad.ok and "finite" in bad.reason
+    elsewhere = QuinticMove(cell.layout.home + 0.5, cell.layout.home, 1.0)  # does not start at the arm's q
+    res = cell.robot.execute(elsewhere)
+    assert not res.ok and "away from the arm's current joint angles" in res.reason
+    with pytest.raises(ConfigError, match="tool_offset"):
+        SimCell.from_config({"robot": {"tool_offset": [0.0, 0.0, 0.15]}})
+    with pytest.raises(ConfigError, match="unknown key"):
+        load_layout({"bse": {}})
+    with pytest.raises(IKError):
+        cell.layout.kinematics().inverse(pose([2.0, 0.0, 0.0], top_down(0.0)))
