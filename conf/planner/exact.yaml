@@ -1,6 +1,7 @@
 # The exact optimum T*: closed-form time scale per ratio t1:t2:t3 + a 2-D search over the log-ratios.
 defaults:
   - limits: ur5
+  - /robot@robot: ur5              # conf/robot/ur5.yaml, the cell frame convention (the tool offset)
   - _self_
 
 optimiser: exact
@@ -9,7 +10,7 @@ default_durations: [1.0, 2.0, 1.0]
 max_duration: 60.0
 kinematics:
   model: ur5
-  tool_offset: [0.0, 0.0, 0.15]
+  tool_offset: ${..robot.tool_offset}   # flange -> TCP of the mounted gripper (conf/robot/ur5.yaml)
 exact:
   log_ratio_range: 3.0     # search ln(t1/t2), ln(t3/t2) in [-3, 3]
   coarse_points: 16        # coarse grid per axis

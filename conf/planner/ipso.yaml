@@ -2,6 +2,7 @@
 # Every part can be switched off, e.g. planner.improved.perturbation=false.
 defaults:
   - limits: ur5
+  - /robot@robot: ur5              # conf/robot/ur5.yaml, the cell frame convention (the tool offset)
   - _self_
 
 optimiser: ipso
@@ -10,7 +11,7 @@ default_durations: [1.0, 2.0, 1.0]
 max_duration: 60.0
 kinematics:
   model: ur5
-  tool_offset: [0.0, 0.0, 0.15]
+  tool_offset: ${..robot.tool_offset}   # flange -> TCP of the mounted gripper (conf/robot/ur5.yaml)
 swarm:
   n_particles: 30
   n_iterations: 100

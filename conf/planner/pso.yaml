@@ -2,6 +2,7 @@
 # python -m evaluation report=planner planner@report.planners.pso=pso ... ; Planner.from_config(cfg.planner)
 defaults:
   - limits: ur5
+  - /robot@robot: ur5              # conf/robot/ur5.yaml, the cell frame convention (the tool offset)
   - _self_
 
 optimiser: pso
@@ -10,7 +11,7 @@ default_durations: [1.0, 2.0, 1.0]   # the un-optimised 3-5-3 ("before planning"
 max_duration: 60.0                   # a plan longer than this is an error (e.g. an unreachable TCP cap)
 kinematics:
   model: ur5
-  tool_offset: [0.0, 0.0, 0.15]      # flange -> TCP, metres (parallel gripper)
+  tool_offset: ${..robot.tool_offset}   # flange -> TCP of the mounted gripper (conf/robot/ur5.yaml)
 swarm:
   n_particles: 30
   n_iterations: 100
