@@ -297,16 +297,15 @@ def _read_image(path: Path, raw: dict, load_image: bool) -> tuple[np.ndarray | N
             if load_image:
                 if image_path is not None:
                     im = PIL.ImageOps.exif_transpose(im)  # as labelme does for image files
-                image = np.asarray(im.convert("RGB"), dtype=np.uint8)
+                image = _to_rgb8(im, source)
                 height, width = image.shape[:2]
             else:  # header + EXIF only, then a checksum pass (PIL's verify) without decoding pixels
                 image = None
                 width, height = im.size
                 if image_path is not None and _rotated_by_exif(im, image_path):
                     width, height = height, width  # EXIF says rotated by 90 degrees
-        if not load_image:
-            with opener() as im:
-                im.verify()
+        with opener() as im:  # chunk checksums: PIL decodes a PNG with a damaged tail without complaint
+            im.verify()
     except DataError:
         raise
     except Exception as e:  # PIL raises OSError, ValueError, SyntaxError, DecompressionBombError...
@@ -319,6 +318,18 @@ def _read_image(path: Path, raw: dict, load_image: bool) -> tuple[np.ndarray | N
                 "the JSON belongs to another image or the image was resized: fix imageHeight/imageWidth or relabel"
             )
     return image, image_path, height, width
+
+
+def _to_rgb8(im: PIL.Image.Image, source: str) -> np.ndarray:
+    """(H,W,3) uint8 RGB. PIL's convert("RGB") clips a 16-bit grey image at 255 (a white picture), so 16-bit
+    values are scaled to 8 bits (/ 257) with a warning; 32-bit integer or float images are a DataError."""
+    if im.mode.startswith("I;16"):
+        warnings.warn(f"{source}: a 16-bit image, scaled to 8 bits for training", LabelmeWarning, stacklevel=4)
+        grey = np.round(np.asarray(im, dtype=np.float64) / 257.0).astype(np.uint8)
+        return np.repeat(grey[..., None], 3, axis=2)
+    if im.mode in ("I", "F"):
+        raise DataError(f"{source} is a {im.mode}-mode (32-bit) image; save it as an 8-bit RGB image")
+    return np.asarray(im.convert("RGB"), dtype=np.uint8)
 
 
 def _rotated_by_exif(im: PIL.Image.Image, image_path: Path) -> bool:

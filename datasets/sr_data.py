@@ -37,7 +37,10 @@ IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
 # --------------------------------------------------------------------------- image I/O and degradation
 def load_rgb(path: Path) -> np.ndarray | None:
     """8-bit RGB (H, W, 3) from any image file OpenCV reads; gray/alpha/16-bit converted; None if unreadable."""
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    try:
+        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    except cv2.error:  # a header declaring more than CV_IO_MAX_IMAGE_PIXELS (a decompression bomb): unreadable
+        return None
     if img is None or img.size == 0:
         return None
     if img.dtype == np.uint16:

@@ -5,7 +5,6 @@ a contact-sheet PNG (rgb with instance masks, labels and grasp candidates drawn)
 from __future__ import annotations
 
 import colorsys
-import json
 import math
 import os
 from pathlib import Path
@@ -26,15 +25,22 @@ def _palette(n: int) -> list[tuple[int, int, int]]:
 
 
 def load_scene(root: Path, index: int) -> dict:
-    folder = root / f"scene_{index:06d}"
-    rgb = cv2.cvtColor(cv2.imread(str(folder / "rgb.png")), cv2.COLOR_BGR2RGB)
-    depth = cv2.imread(str(folder / "depth.png"), cv2.IMREAD_UNCHANGED)
-    labelme = json.loads((folder / f"{folder.name}.json").read_text())
-    meta = json.loads((folder / "meta.json").read_text())
+    """One scene read back through the strict readers (``datasets.scene_io``, ``datasets.labelme``): a damaged
+    file is one DataError naming it. depth: uint16 mm as written (0 = no reading)."""
+    from datasets.labelme import load_labelme
+    from datasets.scene_io import read_depth_png, read_meta, read_rgb_png
+
+    folder = Path(root) / f"scene_{index:06d}"
+    meta = read_meta(folder / "meta.json")
+    hw = (meta["height"], meta["width"])
+    rgb = read_rgb_png(folder / "rgb.png", hw)
+    depth_m = read_depth_png(folder / "depth.png", hw)
+    depth = np.where(np.isfinite(depth_m), np.round(depth_m * 1000.0), 0).astype(np.uint16)
+    sample = load_labelme(folder / f"{folder.name}.json", strict=False, load_image=False)
     inst = np.zeros(rgb.shape[:2], np.int32)
-    for shape in labelme["shapes"]:
-        pts = np.round(np.asarray(shape["points"])).astype(np.int32)
-        cv2.fillPoly(inst, [pts], int(shape["group_id"]))
+    for gid, mask in zip(sample.group_ids, sample.masks):
+        if gid is not None and mask.shape == inst.shape:
+            inst[mask] = int(gid)
     return {"id": folder.name, "rgb": rgb, "depth": depth, "inst": inst, "meta": meta}
 
 
