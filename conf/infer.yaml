@@ -5,6 +5,7 @@ defaults:
   - sim: cell                 # the cell of sim_datagen (tray, D435 camera, catalog, contact settings)
   - pipeline: paper           # stages: SR -> YOLO-EASB -> selection -> IAFFGA-Net (each switchable)
   - planner: exact            # 3-5-3 segment times: exact | ipso (the paper's) | pso; chosen by measurement
+                              # (the cell layout, conf/robot/ur5.yaml, is the node `robot`)
   - faults: none              # faults=all10: every fault injected at 10 %
   - _self_
 
@@ -14,7 +15,6 @@ seed: 0                       # episode k uses pile seed seed + k
 n_drugs: 10
 classes: null                 # restrict the pile to these classes (list of short names), null = any
 order: null                   # "Amo:2,Ban:1": pick only these classes and counts; null = clear the tray
-robot: null                   # path of the cell layout (null = conf/robot/ur5.yaml, the single source)
 out: outputs/infer/${now:%Y-%m-%d_%H-%M-%S}
 resume: true                  # skip seeds already in ${out}/episodes.jsonl
 record: true                  # a rerun .rrd per episode

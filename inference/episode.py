@@ -159,7 +159,10 @@ class EpisodeRunner:
         try:
             if self.faults is not None and self.faults.fire("ik"):
                 raise IKError("IK: fault injected (faults.ik)")
-            plan = self.motion.pick(self.robot.state().q, T_grasp)
+            spec = self.pipe.selector.specs.get(a.target_class or "")
+            size = max(spec.size_mm) / 1000 if spec is not None else None
+            slot = len(self.cell.objects_in_box())
+            plan = self.motion.pick(self.robot.state().q, T_grasp, drug_size_m=size, slot=slot)
             if self.faults is not None and self.faults.fire("plan"):
                 raise PlanningError("planner: fault injected (faults.plan)")
         finally:
@@ -202,7 +205,7 @@ class EpisodeRunner:
         tr = plan.transfer
         t_lift = float(tr.knots[1]) if hasattr(tr, "knots") else tr.duration / 4
         t_set = float(tr.knots[2]) if hasattr(tr, "knots") else tr.duration * 3 / 4
-        z0 = self.cell.object_position(held)[2]
+        z0 = self.cell.drug_positions()[held - 1][2]
         windows = [(0.0, t_set)]
         if self.faults is not None and self.faults.fire("slip"):
             t_drop = float(np.random.default_rng([a.episode_seed, a.index]).uniform(0.3, 0.9) * t_lift)
@@ -217,7 +220,7 @@ class EpisodeRunner:
         held = self.cell.held_object()
         a.held_group, a.held_class = held, self._class_of(held)
         if held is not None:
-            a.lift_m = float(self.cell.object_position(held)[2] - z0)
+            a.lift_m = float(self.cell.drug_positions()[held - 1][2] - z0)
         if held is None or (a.lift_m is not None and a.lift_m < self.min_lift_m):
             a.cause = "slip_drop"
             a.detail = (
@@ -284,8 +287,11 @@ class EpisodeRunner:
 
         t_wall = time.perf_counter()
         self.cell.reset(seed, n_drugs=self.n_drugs, classes=classes)
+        # the cell may build a new robot / camera per pile (SimCell does): the pipeline drives those
+        self.robot = self.pipe.robot = self.cell.robot
+        self.pipe.camera = self.cell.camera
         self.home = np.asarray(self.robot.state().q, dtype=float)
-        self.classes = {int(g): str(c) for g, c in self.cell.instance_classes().items()}
+        self.classes = {k: pl.spec.short for k, pl in enumerate(self.cell.placements, start=1)}
         present = set(self.cell.objects_in_tray())
         order = Order.parse(order_text, sorted(set(s for s in self.pipe.selector.specs)))
         rec = self.recorder_factory(seed) if self.recorder_factory else EpisodeRecorder(None)

@@ -26,6 +26,9 @@ from .planner.constraints import check
 from .planner.planner import Planner, PlanningError
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # half turn about the TCP z axis
+# release points in the box (world x, y in units of ``slot_pitch_m`` from its centre): the corners first, so
+# drugs do not pile up on one spot; the ninth and later drugs go on top of the first ones
+PLACE_SLOTS = np.array([(-1, -1), (1, 1), (-1, 1), (1, -1), (0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], float)
 
 
 @dataclass
@@ -38,9 +41,10 @@ class MotionParams:
     )
     lift_m: float = 0.10  # lift-off above the grasp
     set_down_m: float = 0.06  # set-down above the place pose
-    place_clearance_m: float = 0.03  # drug bottom above the box rim at the place pose
-    min_lift_m: float = 0.06  # the place pose is at least this far above the grasp (success needs >= 5 cm)
+    place_clearance_m: float = 0.015  # drug bottom above the box floor at the release (drop-in)
+    rim_clearance_m: float = 0.03  # drug bottom above the tray wall / box rim at lift-off / set-down
     retreat_m: float = 0.08  # straight up after the release (the capture pose)
+    slot_pitch_m: float = 0.06  # spacing of the release points in the box
     via_height_m: float = 0.20  # lowest TCP height of the approach's via point above the tray floor
 
     @classmethod
@@ -103,6 +107,8 @@ class MotionPlanner:
         box_rim_z: float,
         floor_z: float = 0.0,
         params: MotionParams | None = None,
+        place_height_m: float = 0.08,
+        tray_rim_z: float = 0.04,
     ):
         self.planner = planner
         self.kin = kinematics
@@ -111,6 +117,8 @@ class MotionPlanner:
         self.box_place_world = np.asarray(box_place_world, dtype=float).reshape(3)
         self.box_rim_z = float(box_rim_z)
         self.floor_z = float(floor_z)
+        self.place_height_m = float(place_height_m)  # TCP above the box floor at the release (conf/robot/ur5.yaml)
+        self.tray_rim_z = float(tray_rim_z)
         self.p = params or MotionParams()
         self.limits = planner.limits
 
@@ -154,16 +162,17 @@ class MotionPlanner:
             qs.append(ref)
         return np.asarray(qs)
 
-    def place_pose_world(self, T_world_grasp: np.ndarray, hang_m: float) -> np.ndarray:
-        """The drop-in pose above the box: the yaw turned with the base (no wrist turn), the drug's bottom
-        ``place_clearance_m`` above the rim, and at least ``min_lift_m`` above the grasp."""
+    def place_pose_world(self, T_world_grasp: np.ndarray, hang_m: float, slot: int = 0) -> np.ndarray:
+        """The release pose in the box: the yaw turned with the base (no wrist turn), the TCP ``place_height_m``
+        above the box floor, higher where the hanging drug needs it (its bottom ``place_clearance_m`` up)."""
         g_b = self.to_base(T_world_grasp)
         place_b = self.T_base_world @ np.r_[self.box_place_world, 1.0]
         turn = np.arctan2(place_b[1], place_b[0]) - np.arctan2(g_b[1, 3], g_b[0, 3])
         T = np.eye(4)
         T[:3, :3] = self.T_world_base[:3, :3] @ rot_z(turn) @ g_b[:3, :3]
-        z = max(self.box_rim_z + hang_m + self.p.place_clearance_m, T_world_grasp[2, 3] + self.p.min_lift_m)
-        T[:3, 3] = [self.box_place_world[0], self.box_place_world[1], z]
+        z = self.box_place_world[2] + max(self.place_height_m, hang_m + self.p.place_clearance_m)
+        dx, dy = PLACE_SLOTS[slot % len(PLACE_SLOTS)] * self.p.slot_pitch_m
+        T[:3, 3] = [self.box_place_world[0] + dx, self.box_place_world[1] + dy, z]
         return T
 
     def grasp_pose_world(self, T_world_tcp: np.ndarray) -> np.ndarray:
@@ -173,16 +182,23 @@ class MotionPlanner:
         return T
 
     # -- plans --------------------------------------------------------------------------------------
-    def pick(self, q_start, T_world_grasp: np.ndarray) -> PickPlan:
-        """Approach, transfer and retreat for a grasp pose (world, TCP top-down); raises IKError/PlanningError."""
+    def pick(self, q_start, T_world_grasp: np.ndarray, drug_size_m: float | None = None, slot: int = 0) -> PickPlan:
+        """Approach, transfer and retreat for a grasp pose (world, TCP top-down); ``drug_size_m``: the drug's
+        largest dimension (how far it can hang below the TCP); ``slot``: where in the box (``PLACE_SLOTS``).
+        Raises IKError / PlanningError."""
         q_start = np.asarray(q_start, dtype=float)
         up = lambda T, dz: T @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -dz], [0, 0, 0, 1.0]])  # noqa: E731
         # TCP z points down, so "up" in the world is -z of the TCP for a top-down pose
         hang = max(T_world_grasp[2, 3] - self.floor_z, 0.0) + 0.01  # the drug below the TCP, at most
+        if drug_size_m is not None:
+            hang = min(hang, float(drug_size_m))
         g_w = T_world_grasp
-        pre_w, lift_w = up(g_w, self.p.approach_m), up(g_w, self.p.lift_m)
-        place_w = self.place_pose_world(g_w, hang)
-        set_w, retreat_w = up(place_w, self.p.set_down_m), up(place_w, self.p.retreat_m)
+        clear = hang + self.p.rim_clearance_m
+        pre_w = up(g_w, self.p.approach_m)
+        lift_w = up(g_w, max(self.p.lift_m, self.tray_rim_z + clear - g_w[2, 3]))
+        place_w = self.place_pose_world(g_w, hang, slot)
+        set_w = up(place_w, max(self.p.set_down_m, self.box_rim_z + clear - place_w[2, 3]))
+        retreat_w = up(place_w, max(self.p.retreat_m, self.box_rim_z + 0.02 + 0.03 - place_w[2, 3]))
         start_b = self.kin.forward(q_start)
         g_b, pre_b, lift_b = self.to_base(g_w), self.to_base(pre_w), self.to_base(lift_w)
         place_b, set_b, retreat_b = self.to_base(place_w), self.to_base(set_w), self.to_base(retreat_w)

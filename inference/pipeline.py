@@ -66,17 +66,20 @@ class Target:
 
 
 def _pick_oracle_grasp(inst: Instance) -> Grasp2D | None:
-    """The simulator's best candidate: collision-free and uncovered first, then nearest the mask centre."""
-    if not inst.grasps:
+    """The simulator's best candidate: collision-free only (the labels' finger-footprint check), uncovered
+    first, then nearest the mask centre. None when the drug offers no collision-free grasp (e.g. a lying
+    cylinder against the tray wall: its jaws must close across it, so one finger would hit the wall)."""
+    free = [g for g in inst.grasps if g.get("collision_free", True)]
+    if not free:
         return None
     ys, xs = np.nonzero(inst.mask)
     c = np.array([xs.mean(), ys.mean()]) if xs.size else np.zeros(2)
 
     def key(g):
         d = float(np.hypot(*(np.asarray(g["center_px"]) - c)))
-        return (not g.get("collision_free", True), not g.get("on_top", True), d)
+        return (not g.get("on_top", True), d)
 
-    return Grasp2D.from_meta(min(inst.grasps, key=key))
+    return Grasp2D.from_meta(min(free, key=key))
 
 
 def _card(models_dir: Path, name: str | None) -> Path | None:

@@ -66,6 +66,7 @@ def build_pipeline(cfg: DictConfig, cell, layout, faults_seed: int = 0) -> Pipel
         planner, layout.kinematics(), layout.T_world_base, box.centre_world,
         box_rim_z=float(box.centre_world[2]) + box.wall_height_m, floor_z=0.0,
         params=MotionParams.from_config(cfg.pipeline.get("motion")),
+        place_height_m=layout.place_height_m, tray_rim_z=float(cfg.sim.tray_wall_height_m),
     )
     faults = FaultInjector.from_config(OmegaConf.to_container(cfg.faults, resolve=True), seed=faults_seed)
     pcfg = OmegaConf.to_container(cfg.pipeline, resolve=True)
@@ -78,7 +79,7 @@ def build(cfg: DictConfig, faults_seed: int = 0):
     """(cell, pipeline, layout) from the config: the simulated cell of ``inference.sim.cell``."""
     from .sim.cell import SimCell
 
-    layout = load_layout(cfg.robot)
+    layout = load_layout(cfg.get("robot"))
     cell = SimCell.from_config(cfg)
     return cell, build_pipeline(cfg, cell, layout, faults_seed), layout
 

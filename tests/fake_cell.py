@@ -8,6 +8,8 @@ the perception only (the referee's ``instance_classes`` keeps the truth) to test
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from inference.camera import Frame
@@ -44,6 +46,13 @@ class FakeCell:
     def instance_classes(self):
         return {k: o["class"] for k, o in self.objs.items()}
 
+    @property
+    def placements(self):  # SimCell's: one per drug, in group_id order, with the catalog spec
+        return [SimpleNamespace(spec=self.specs[o["class"]]) for o in self.objs.values()]
+
+    def drug_positions(self):
+        return np.array([o["pos"] for o in self.objs.values()])
+
     def objects_in_tray(self):
         return [k for k, o in self.objs.items() if o["where"] == "tray"]
 
@@ -52,9 +61,6 @@ class FakeCell:
 
     def held_object(self):
         return self.held
-
-    def object_position(self, gid):
-        return self.objs[gid]["pos"].copy()
 
     def _tcp_world(self):
         return self.T_world_base @ self.kin.forward(self.q)

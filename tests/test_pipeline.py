@@ -53,6 +53,7 @@ def test_oracle_grasp_prefers_collision_free():
     g_ok = {"center_px": [12, 10], "angle_rad": 1.0, "width_px": 8, "collision_free": True, "on_top": True}
     g = _pick_oracle_grasp(Instance(m, "Amo", grasps=[g_bad, g_ok]))
     assert g.center_px == (12.0, 10.0)
+    assert _pick_oracle_grasp(Instance(m, "Amo", grasps=[g_bad])) is None
     assert _pick_oracle_grasp(Instance(m, "Amo")) is None
 
 

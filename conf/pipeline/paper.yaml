@@ -25,9 +25,10 @@ motion:
   tip_clearance_m: 0.011
   lift_m: 0.10                # lift-off above the grasp
   set_down_m: 0.06            # set-down above the place pose
-  place_clearance_m: 0.03
-  min_lift_m: 0.06
+  place_clearance_m: 0.015    # drug bottom above the box floor at the release (TCP >= robot.place_height_m)
+  rim_clearance_m: 0.03       # hanging drug above the tray wall / box rim at lift-off / set-down
   retreat_m: 0.08
+  slot_pitch_m: 0.06          # release points spread over the box (inference.motion.PLACE_SLOTS)
   via_height_m: 0.20
 models:
   dir: models
