@@ -7,10 +7,11 @@ Conventions (shared with ``sim_datagen.grasps.image_grasps``, the meta.json labe
   the image, ``atan2(dv, du) mod pi`` (u right, v down); ``width_px`` = object width across the jaws.
 - Camera: ``T_world_cam`` is camera-to-world with OpenCV axes (x right, y down, z forward), ``K`` the 3x3
   intrinsics; a pixel at depth z (metres along the optical axis) is ``T_world_cam @ (z K^-1 [u, v, 1])``.
-- The labels' grasp point lies on the object's top surface (meta.json ``depth_m`` = its camera depth) and
-  the finger tips go ``insertion_m`` = 15 mm below it. The TCP of ``inference.sim.gripper`` is the pad centre,
-  ``pad_height_m / 2`` = 10 mm above the tips, so the TCP target is ``grasp_depth_m`` = 5 mm below the
-  surface seen at the grasp point.
+- The labels' grasp point lies on the object's top surface (meta.json ``depth_m`` = the camera depth of
+  its highest point); their ``collision_free`` checks the finger footprints down to 15 mm below it. Here the
+  finger tips go as deep as the depth map under the finger footprints allows (``JawGeometry``: 10-30 mm
+  below the surface seen at the grasp point), so the pads reach the equator of a lying cylinder. The TCP of
+  ``inference.sim.gripper`` is the pad centre, ``pad_height_m / 2`` = 10 mm above the tips.
 - TCP frame (top down): z = world -z (the approach), y = jaw closing direction, x = y cross z;
   ``R = Rz(yaw) @ R_TOP_DOWN``, so ``yaw`` is the world angle of the jaw-closing line. A parallel jaw is
   symmetric under a half turn: the yaw nearest ``reference_yaw`` is returned (the wrist does not unwind).
@@ -62,6 +63,7 @@ class Grasp3D:
     T_world_tcp: np.ndarray  # (4, 4) top down
     width_m: float = 0.0  # object width across the jaws (from width_px at depth_m)
     surface_world: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) seen surface point
+    insertion_m: float = 0.015  # finger tips below the seen surface
 
     def pregrasp(self, height_m: float) -> np.ndarray:
         """4x4 TCP pose ``height_m`` above the grasp (back along the approach)."""
@@ -87,6 +89,47 @@ def pixel_to_world(u: float, v: float, z: float, K: np.ndarray, T_world_cam: np.
     p_cam = z * np.linalg.solve(np.asarray(K, float), np.array([u, v, 1.0]))
     T = np.asarray(T_world_cam, float)
     return T[:3, :3] @ p_cam + T[:3, 3]
+
+
+def world_to_pixel(p_world: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray) -> np.ndarray:
+    """(2,) pixel (u, v) of a world point."""
+    T = np.asarray(T_world_cam, float)
+    p = T[:3, :3].T @ (np.asarray(p_world, float) - T[:3, 3])
+    uvw = np.asarray(K, float) @ p
+    return uvw[:2] / uvw[2]
+
+
+def mask_chord(
+    mask: np.ndarray, depth_m: np.ndarray, c_px, d_px, K, T_world_cam, max_px: float, gap_px: float = 2.0
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """World points of the two ends of the mask's chord through ``c_px`` along ``d_px`` (each end
+    back-projected with the depth of the mask pixels next to it, so the side faces seen in perspective give
+    the object's true horizontal extent); None if ``c_px`` is off the mask."""
+    h, w = mask.shape
+    ends = []
+    for s in (-1.0, 1.0):
+        last, t, off = None, 0.0, 0.0
+        while t <= max_px:
+            x, y = c_px[0] + s * d_px[0] * t, c_px[1] + s * d_px[1] * t
+            xi, yi = int(round(x)), int(round(y))
+            if 0 <= xi < w and 0 <= yi < h and mask[yi, xi]:
+                last, off = (x, y), 0.0
+            else:
+                off += 0.5
+                if off > gap_px:
+                    break
+            t += 0.5
+        if last is None:
+            return None
+        ends.append(last)
+    out = []
+    for x, y in ends:
+        try:
+            z = robust_depth(depth_m, x, y, mask, radius_px=3.0, min_valid=1)
+        except GraspPoseError:
+            return None
+        out.append(pixel_to_world(x, y, z, K, T_world_cam))
+    return out[0], out[1]
 
 
 def robust_depth(
@@ -124,6 +167,42 @@ def robust_depth(
     return float(np.median(vals))
 
 
+@dataclass
+class JawGeometry:
+    """What ``grasp_to_world`` needs of the gripper (``GripperParams.jaw_geometry()``) and how deep it may
+    go: the finger tips go ``max_insertion_m`` below the seen surface, less where the depth under a finger's
+    footprint (the floor, a neighbour, the tray wall) is higher: the fingers never go into what the camera
+    sees (a blocked footprint gives a shallow grasp, not a collision)."""
+
+    pad_height_m: float = 0.02  # TCP (pad centre) -> finger tips
+    finger_thickness_m: float = 0.01  # footprint along the closing direction
+    pad_width_m: float = 0.02  # footprint across it
+    max_insertion_m: float = 0.03
+    tip_clearance_m: float = 0.002  # tips stay this far above the highest point seen under a finger
+    min_margin_m: float = 0.004  # the opening may shrink to width + this to clear a finger footprint
+    footprint_percentile: float = 5.0  # robust "highest point" under a finger: the 95th height percentile
+    centre_on_mask: bool = True  # centre the jaws on the target mask's chord along the closing line
+    fixed_insertion_m: float | None = (
+        None  # set: tips this far below the surface, depth under the fingers ignored
+    )
+    min_chord_frac: float = 0.7  # ... when the chord spans at least this fraction of the grasp width
+
+
+def scene_points(depth_m: np.ndarray, c_px, radius_px: float, K, T_world_cam) -> np.ndarray:
+    """(N, 3) world points of the valid depth pixels within ``radius_px`` of ``c_px``."""
+    h, w = depth_m.shape
+    r = int(math.ceil(radius_px))
+    u0, v0 = int(round(c_px[0])), int(round(c_px[1]))
+    x0, x1, y0, y1 = max(0, u0 - r), min(w, u0 + r + 1), max(0, v0 - r), min(h, v0 + r + 1)
+    z = np.asarray(depth_m[y0:y1, x0:x1], dtype=np.float64)
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    ok = np.isfinite(z) & (z > 0)
+    uv1 = np.stack([xx[ok], yy[ok], np.ones(int(ok.sum()))]).astype(np.float64)
+    p_cam = np.linalg.solve(np.asarray(K, float), uv1) * z[ok]
+    T = np.asarray(T_world_cam, float)
+    return (T[:3, :3] @ p_cam).T + T[:3, 3]
+
+
 def grasp_to_world(
     g: Grasp2D,
     depth_m: np.ndarray,
@@ -133,16 +212,30 @@ def grasp_to_world(
     margin_m: float = 0.01,
     reference_yaw: float = 0.0,
     stroke_m: float = 0.085,
-    grasp_depth_m: float = 0.005,
+    jaw: JawGeometry | None = None,
     depth_radius_px: float = 6.0,
 ) -> Grasp3D:
     """The 3-D top-down grasp of pixel grasp ``g``.
 
     ``depth_m``: (H, W) float metres, NaN or 0 = invalid; ``mask``: the target's (H, W) mask (robust depth
-    only over it); ``margin_m``: total extra opening beyond the object width; ``grasp_depth_m``: TCP below
-    the seen surface. Raises GraspPoseError for a grasp off the image, no valid depth, or an object wider
-    than the stroke.
+    only over it); ``margin_m``: total extra opening beyond the object width.
+
+    Jaw centring (with a ``mask``, ``jaw.centre_on_mask``): the jaws are moved along the closing line onto
+    the middle of the mask's chord, whose ends are back-projected with their own depth; a grasp point
+    labelled at an object's top height, or predicted a few pixels off, would otherwise put one finger onto
+    the object. The opening then covers the larger of the grasp width and the chord.
+
+    Jaw depth (``jaw``): the depth pixels around the grasp are back-projected to world points; for openings
+    from ``width + margin_m`` down to ``width + jaw.min_margin_m`` (clipped to the stroke), the points whose
+    horizontal position lies in a finger's footprint are the obstacles under it, and the tips may go down to
+    ``jaw.tip_clearance_m`` above the highest one, at most ``jaw.max_insertion_m`` below the surface. The
+    opening that lets the tips go deepest (the widest among equals) is chosen. The TCP (pad centre) is
+    ``pad_height_m / 2`` above the tips.
+
+    Raises GraspPoseError for a grasp off the image, no valid depth, or an object wider than the stroke.
     """
+    jaw = jaw or JawGeometry()
+    K = np.asarray(K, dtype=np.float64)
     depth_m = np.asarray(depth_m)
     if depth_m.ndim != 2 or not np.issubdtype(depth_m.dtype, np.floating):
         raise GraspPoseError(
@@ -164,7 +257,8 @@ def grasp_to_world(
         raise GraspPoseError(f"grasp width {g.width_px} px must be > 0")
     z = robust_depth(depth_m, u, v, mask, depth_radius_px)
     surface = pixel_to_world(u, v, z, K, T_world_cam)
-    d = np.array([math.cos(g.angle_rad), math.sin(g.angle_rad)]) * (g.width_px / 2)
+    d_px = np.array([math.cos(g.angle_rad), math.sin(g.angle_rad)])
+    d = d_px * (g.width_px / 2)
     p1 = pixel_to_world(u - d[0], v - d[1], z, K, T_world_cam)
     p2 = pixel_to_world(u + d[0], v + d[1], z, K, T_world_cam)
     closing = p2 - p1
@@ -177,16 +271,77 @@ def grasp_to_world(
     if math.hypot(closing[0], closing[1]) < 1e-9:
         raise GraspPoseError("the jaw-closing line is parallel to the approach: not a top-down grasp")
     yaw = wrap_half_turn(math.atan2(closing[1], closing[0]), reference_yaw)
-    position = surface + APPROACH_WORLD * grasp_depth_m
+    unit = np.array([closing[0], closing[1], 0.0]) / math.hypot(closing[0], closing[1])
+    span_m = width_m
+    c_px = (u, v)
+    if mask is not None and jaw.centre_on_mask:
+        chord = mask_chord(mask, depth_m, (u, v), d_px, K, T_world_cam, max_px=2 * g.width_px + 10)
+        if chord is not None:
+            ext = float(abs((chord[1] - chord[0]) @ unit))
+            if ext >= jaw.min_chord_frac * width_m:  # the mask shows the object's extent: centre on it
+                surface = surface + unit * (float((chord[0] + chord[1]) / 2 @ unit) - float(surface @ unit))
+                span_m = max(width_m, ext)
+                c_px = tuple(world_to_pixel(surface, K, T_world_cam))
+    reach_px = (min(span_m + margin_m, stroke_m) / 2 + jaw.finger_thickness_m + 0.01) * K[0, 0] / z
+    points = scene_points(depth_m, c_px, 1.3 * reach_px, K, T_world_cam)
+    opening, insertion = _place_jaws(points, surface, unit, span_m, margin_m, stroke_m, jaw)
+    position = surface + APPROACH_WORLD * (insertion - jaw.pad_height_m / 2)
     T = np.eye(4)
     T[:3, :3] = tcp_rotation(yaw)
     T[:3, 3] = position
     return Grasp3D(
         position_world=position,
         yaw_rad=yaw,
-        opening_m=float(min(width_m + margin_m, stroke_m)),
+        opening_m=opening,
         depth_m=z,
         T_world_tcp=T,
         width_m=width_m,
         surface_world=surface,
+        insertion_m=insertion,
     )
+
+
+def _place_jaws(points, surface, unit, width_m, margin_m, stroke_m, jaw: JawGeometry):
+    """(opening, insertion) of the jaws, see ``grasp_to_world``. ``points``: (N, 3) world points seen around
+    the grasp; ``unit``: horizontal jaw-closing direction. A point is under a finger when its horizontal
+    position falls in the finger's footprint (so side faces seen in perspective are where they really are)."""
+    hi = min(width_m + margin_m, stroke_m)
+    lo = min(width_m + min(jaw.min_margin_m, margin_m), hi)
+    if jaw.fixed_insertion_m is not None:
+        return float(hi), float(jaw.fixed_insertion_m)
+    along = np.array([-unit[1], unit[0], 0.0])
+    rel = points - surface
+    c, a = rel @ unit, np.abs(rel @ along)
+    height = points[:, 2] - surface[2]  # <= 0 below the surface
+    near = a <= jaw.pad_width_m / 2
+    best = None
+    for opening in np.linspace(hi, lo, 5):
+        free = jaw.max_insertion_m + jaw.tip_clearance_m  # nothing seen under a finger: free
+        for sgn in (-1.0, 1.0):
+            sc = sgn * c
+            under = near & (sc >= opening / 2) & (sc <= opening / 2 + jaw.finger_thickness_m)
+            if under.any():
+                free = min(free, -float(np.percentile(height[under], 100 - jaw.footprint_percentile)))
+        insertion = float(min(free - jaw.tip_clearance_m, jaw.max_insertion_m))  # < 0: tips above the surface
+        if best is None or insertion > best[1] + 1e-3:
+            best = (float(opening), insertion)
+    return best
+
+
+def rank_by_jaw_depth(
+    grasps: list[Grasp2D], depth_m: np.ndarray, K, T_world_cam, deep_enough_m: float = 0.02, **kw
+) -> list[tuple[int, Grasp3D]]:
+    """Candidate grasps of one target ordered by how deep the fingers can go beside it (the depth under the
+    finger footprints, see ``grasp_to_world``; ``kw`` are its arguments): insertions beyond ``deep_enough_m``
+    count as equal, and among equals the input order is kept (pass the detector's ranking, or the labels'
+    candidates centre-most first). Candidates that raise GraspPoseError are left out. Returns
+    [(index into ``grasps``, Grasp3D)], best first."""
+    scored = []
+    for i, g in enumerate(grasps):
+        try:
+            g3 = grasp_to_world(g, depth_m, K, T_world_cam, **kw)
+        except GraspPoseError:
+            continue
+        scored.append((-round(min(g3.insertion_m, deep_enough_m), 3), len(scored), i, g3))
+    scored.sort(key=lambda t: t[:2])
+    return [(i, g3) for _, _, i, g3 in scored]

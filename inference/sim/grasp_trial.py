@@ -53,7 +53,10 @@ class TrialParams:
     lift_speed_mps: float = 0.1
     hold_s: float = 1.0
     margin_m: float = 0.01  # total opening beyond the object width
-    grasp_depth_m: float = 0.005  # TCP (pad centre) below the seen surface: tips 15 mm deep
+    use_mask: bool = True  # robust depth and jaw centring on the target's LabelMe mask
+    fixed_insertion_m: float | None = (
+        None  # None: tips as deep as the depth under the fingers allows (<= 30 mm)
+    )
     collision_force_n: float = 5.0
     min_lift_m: float = 0.05
     check_every: int = 5  # contact checks every this many steps on the approach
@@ -288,10 +291,10 @@ def run_trial(
             depth,
             info.K,
             info.T_world_cam,
-            mask=target_mask(scene_dir, group_id, depth.shape),
+            mask=target_mask(scene_dir, group_id, depth.shape) if p.use_mask else None,
             margin_m=p.margin_m,
             stroke_m=gp.stroke_m,
-            grasp_depth_m=p.grasp_depth_m,
+            jaw=gp.jaw_geometry(fixed_insertion_m=p.fixed_insertion_m),
         )
     except GraspPoseError as e:
         return done(f"no 3-D grasp: {e}")
@@ -306,9 +309,14 @@ def run_trial(
     snap("start")
 
     def approach_check() -> str | None:
-        for _mine, other, force in io.contacts():
+        for mine, other, force in io.contacts():
             if force > p.collision_force_n:
-                return f"collision on approach: {_name_of(model, other, info)} ({force:.1f} N)"
+                part = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, mine).removeprefix(
+                    f"{info.gripper.name}_"
+                )
+                return (
+                    f"collision on approach: {_name_of(model, other, info)} with the {part} ({force:.1f} N)"
+                )
         return None
 
     why = _move(model, data, io, T_start, g3.T_world_tcp, p.approach_speed_mps, approach_check, p.check_every)
@@ -320,9 +328,10 @@ def run_trial(
     mujoco.mj_step(model, data, int(round(p.close_s / model.opt.timestep)))
     snap("closed")
     left, right = _pad_bodies(model, data, io)
-    touched = (left | right) - {0}
+    drugs = set(info.body_of.values())
+    touched = (left | right) & drugs
     if target not in touched:
-        others = sorted(b for b in (left & right) if b != 0)
+        others = sorted(left & right & drugs)
         if others:
             return done(f"wrong object: {_name_of(model, int(model.body_geomadr[others[0]]), info)}")
         return done("empty grasp")

@@ -46,7 +46,7 @@ import numpy as np
 import yaml
 
 from datasets.errors import ConfigError
-from inference.grasp_pose import R_TOP_DOWN
+from inference.grasp_pose import R_TOP_DOWN, JawGeometry
 from sim_datagen import gl  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 
 import mujoco  # noqa: E402  isort: skip
@@ -92,6 +92,16 @@ class GripperParams:
     def tcp_offset_m(self) -> float:
         """Base (mounting face) -> TCP (pad centre) along the approach axis."""
         return self.palm_size_m[2] + self.finger_length_m - self.pad_height_m / 2
+
+    def jaw_geometry(self, **kw) -> JawGeometry:
+        """The pad geometry ``inference.grasp_pose.grasp_to_world`` places the jaws with (``kw``: its other
+        fields, e.g. ``max_insertion_m``)."""
+        return JawGeometry(
+            pad_height_m=self.pad_height_m,
+            finger_thickness_m=self.finger_thickness_m,
+            pad_width_m=self.pad_width_m,
+            **kw,
+        )
 
     @classmethod
     def from_dict(cls, cfg: dict | None, where: str = "gripper") -> GripperParams:
