@@ -32,11 +32,17 @@ lint: $(STAMP)
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
 
-# Until the whole pick-and-place demo exists: a small synthetic set + contact sheet + rerun recording.
+# A small synthetic set + contact sheet + rerun recording, then one simulated pick-and-place episode.
 DEMO_OUT ?= outputs/demo/data
+DEMO_RUN ?= outputs/demo/episode
 demo: $(STAMP)
 	$(BIN)/python -m sim_datagen out=$(DEMO_OUT) n_scenes=8 seed=0 preview=8
 	@echo "demo: contact sheet $(DEMO_OUT)/contact_sheet.png, rerun recording $(DEMO_OUT)/preview.rrd (open with: rerun $(DEMO_OUT)/preview.rrd)"
+	@rm -rf $(DEMO_RUN); \
+	if [ -f models/yolo_easb.json ] && [ -f models/iaffga.json ]; then P=learned; else P=oracle; fi; \
+	if [ -f models/srcnn.json ]; then S=paper; else S=no_sr; fi; \
+	echo "demo: one pick-and-place episode on a 10-drug pile, perception=$$P (learned needs models/yolo_easb.json + models/iaffga.json)"; \
+	$(BIN)/python -m inference perception=$$P pipeline=$$S episodes=1 n_drugs=10 seed=0 strip=true progress=false out=$(DEMO_RUN)
 
 bench: $(STAMP)
 	$(BIN)/python scripts/bench_datagen.py

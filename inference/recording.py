@@ -179,12 +179,12 @@ class EpisodeRecorder:
 
     def close(self) -> None:
         if self.strip_path is not None and self.strip:
-            h = max(s.shape[0] for s in self.strip)
-            row = np.concatenate(
-                [np.pad(s, ((0, h - s.shape[0]), (0, 4), (0, 0))) for s in self.strip], axis=1
-            )
+            h, w = max(s.shape[0] for s in self.strip), max(s.shape[1] for s in self.strip)
+            tiles = [np.pad(s, ((0, h - s.shape[0] + 4), (0, w - s.shape[1] + 4), (0, 0))) for s in self.strip]
+            tiles += [np.zeros_like(tiles[0])] * (-len(tiles) % 5 if len(tiles) > 5 else 0)
+            rows = [np.concatenate(tiles[i : i + 5], axis=1) for i in range(0, len(tiles), 5)]
             self.strip_path.parent.mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(self.strip_path), cv2.cvtColor(row, cv2.COLOR_RGB2BGR))
+            cv2.imwrite(str(self.strip_path), cv2.cvtColor(np.concatenate(rows, axis=0), cv2.COLOR_RGB2BGR))
         if self.rec is not None:
             self.rec.flush()
             self.rec = None

@@ -161,4 +161,7 @@ def run(cfg: DictConfig) -> Path:
     rrds = sorted((out / "rrd").glob("*.rrd")) if cfg.record else []
     if rrds:
         print(f"rerun recording: {rrds[-1]}  (open with: rerun {rrds[-1]})")
+    strips = sorted(out.glob("strip_*.png")) if cfg.strip else []
+    if strips:
+        print(f"camera view at each attempt (masks, target, grasp): {strips[-1]}")
     return out
