@@ -1,0 +1,28 @@
+# @package _global_
+# CPU recipe (<= 90 min on this 2-core machine), the same for all three Table-3 rows:
+#   python -m training model=iaffga experiment=grasp_cpu     (also model=affga, model=grconvnet)
+# A wall-clock budget (trainer.max_time); the lr halvings follow the fraction of the budget spent
+# (GraspModule.progress). The light network meets >= 20 fps in onnxruntime on 2 threads (see README).
+defaults:
+  - override /trainer: cpu
+
+torch_threads: 1
+data:
+  root: ${paths.data_dir}/synth/v2
+  batch_size: 8
+  num_workers: 1
+  limit_scenes: {val: 150}   # validation on 150 of the 600 val scenes keeps each pass ~1 min
+model:
+  net:
+    depth: 18
+    backbone_width: 0.25
+    width: 0.125
+trainer:
+  max_epochs: 500
+  max_time: "00:01:10:00"  # + data set-up (~1.5 min) and the final test pass (~3 min): < 90 min
+  val_check_interval: 300  # validate every 300 steps
+  check_val_every_n_epoch: null
+  log_every_n_steps: 20
+callbacks:
+  early_stopping:
+    patience: 1000

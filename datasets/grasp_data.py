@@ -1,0 +1,340 @@
+"""Grasp-detection data from the generator's scenes: labels from ``meta.json`` + LabelMe masks, datasets, DataModule.
+
+Per scene, ``meta.json`` lists ``instances[*]`` with ``group_id`` and ``grasps[*]``; the instance mask is the union
+of the LabelMe polygons with that ``group_id`` (``datasets.labelme``). A grasp is a **positive** when it is
+``on_top`` and ``collision_free``; its rectangle is centre, angle, length = ``width_px``, height = ``jaw_size_px``.
+
+Input forms (``form``): ``crop`` -- the paper's multi-stage input, one sample per target (instance) with at least one
+positive, ``datasets.grasp_crop.isolate_target``; ``scene`` -- the letterboxed full frame with every positive of
+every instance. Targets (or, for ``scene``, scenes) without a positive are skipped and counted (``summary``).
+Each sample is ``image`` (C, S, S) float32 (``datasets.grasp_crop.network_input``), the target maps
+(``datasets.grasp_maps``), and ``grasps`` (G, 6) rows (cx, cy, angle, width, jaw, mode) for the rectangle metric.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+from tqdm import tqdm
+
+from datasets.errors import ConfigError, DataError
+from datasets.grasp_crop import letterbox_scene, mask_center, network_input
+from datasets.grasp_maps import GraspLabel, render_aga_maps, render_grconv_maps
+from datasets.grasp_transforms import GraspAugConfig, apply_grasp_augment, build_grasp_augment
+from datasets.labelme import load_labelme
+from datasets.splits import read_split
+
+log = logging.getLogger(__name__)
+SPLITS = ("train", "val", "test")
+PATCH_MARGIN = 2
+
+
+def is_positive(g: dict) -> bool:
+    return bool(g.get("on_top")) and bool(g.get("collision_free"))
+
+
+def grasp_label(g: dict) -> GraspLabel:
+    """A meta.json grasp -> GraspLabel (frame pixels); a missing field is a DataError naming it."""
+    try:
+        return GraspLabel(
+            float(g["center_px"][0]), float(g["center_px"][1]), float(g["angle_rad"]), float(g["width_px"]),
+            float(g["jaw_size_px"]), str(g.get("mode", "symmetric")),
+        )  # fmt: skip
+    except (KeyError, TypeError, IndexError) as err:
+        raise DataError(f"grasp {g!r}: missing or malformed field ({err})") from err
+
+
+@dataclass
+class TargetRecord:
+    """One instance of one scene; the target pixels are kept as a tight patch (everything else is fill)."""
+
+    scene_dir: Path
+    group_id: int
+    cls: str
+    positives: list[GraspLabel]  # frame pixels
+    n_grasps: int
+    center: tuple[int, int]  # mask box centre, frame pixels (the crop centre)
+    origin: tuple[int, int] = (0, 0)  # frame pixel of patch[0, 0]
+    patch: np.ndarray | None = None  # (h, w, 3) uint8, fill outside the mask
+    patch_mask: np.ndarray | None = None  # (h, w) bool
+    patch_depth: np.ndarray | None = None  # (h, w) float32 m, NaN outside
+
+
+@dataclass
+class SplitSummary:
+    split: str
+    scenes: int = 0
+    targets: int = 0
+    kept: int = 0
+    no_positive_targets: int = 0
+    no_positive_scenes: int = 0
+    bad: list[str] = field(default_factory=list)
+
+    def line(self) -> str:
+        s = (
+            f"grasp data [{self.split}]: {self.scenes} scenes, {self.targets} targets, {self.kept} samples; skipped "
+            f"{self.no_positive_targets} targets and {self.no_positive_scenes} scenes with no positive grasp"
+        )
+        if self.bad:
+            s += f"; {len(self.bad)} unreadable scene(s): " + "; ".join(self.bad[:3])
+        return s
+
+
+def read_depth_m(path: Path) -> np.ndarray | None:
+    """depth.png (uint16 mm, 0 = invalid) -> float32 metres with NaN; None when missing/unreadable."""
+    d = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if d is None:
+        return None
+    out = d.astype(np.float32) / 1000.0
+    out[d == 0] = np.nan
+    return out
+
+
+def read_rgb(path: Path) -> np.ndarray:
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise DataError(f"{path}: missing or unreadable image")
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+def scene_targets(scene_dir: Path, with_pixels: bool = True, depth: bool = False) -> list[TargetRecord]:
+    """Every instance of a scene with a visible mask, positives first-class; pixels cut out when ``with_pixels``."""
+    scene_dir = Path(scene_dir)
+    meta_path = scene_dir / "meta.json"
+    if not meta_path.is_file():
+        raise DataError(f"{meta_path} not found: a grasp scene needs meta.json (written by sim_datagen)")
+    try:
+        meta = json.loads(meta_path.read_text())
+        instances = meta["instances"]
+    except (json.JSONDecodeError, KeyError) as err:
+        raise DataError(f"{meta_path}: not a sim_datagen meta.json ({err})") from err
+    lm_path = scene_dir / f"{scene_dir.name}.json"
+    sample = load_labelme(lm_path, class_map=sorted({i["class"] for i in instances}), load_image=False)
+    masks = {gid: m for gid, m in zip(sample.group_ids, sample.masks)}
+    rgb = read_rgb(scene_dir / "rgb.png") if with_pixels else None
+    dep = read_depth_m(scene_dir / "depth.png") if (with_pixels and depth) else None
+    out = []
+    for inst in instances:
+        mask = masks.get(inst["group_id"])
+        if mask is None or not mask.any():
+            continue
+        grasps = inst.get("grasps", [])
+        rec = TargetRecord(
+            scene_dir=scene_dir, group_id=int(inst["group_id"]), cls=str(inst["class"]),
+            positives=[grasp_label(g) for g in grasps if is_positive(g)], n_grasps=len(grasps),
+            center=mask_center(mask),
+        )  # fmt: skip
+        if with_pixels:
+            ys, xs = np.nonzero(mask)
+            h, w = mask.shape
+            x0, y0 = max(xs.min() - PATCH_MARGIN, 0), max(ys.min() - PATCH_MARGIN, 0)
+            x1, y1 = min(xs.max() + PATCH_MARGIN + 1, w), min(ys.max() + PATCH_MARGIN + 1, h)
+            m = mask[y0:y1, x0:x1]
+            rec.origin, rec.patch_mask = (int(x0), int(y0)), m.copy()
+            rec.patch = np.where(m[..., None], rgb[y0:y1, x0:x1], 0).astype(np.uint8)
+            if dep is not None:
+                rec.patch_depth = np.where(m, dep[y0:y1, x0:x1], np.nan).astype(np.float32)
+        out.append(rec)
+    return out
+
+
+def scene_dirs(root: Path, split: str) -> list[Path]:
+    return [root / sid for sid in read_split(root, split)]
+
+
+class GraspDataset(Dataset):
+    """``form=crop``: one item per TargetRecord; ``form=scene``: one item per scene (a list of its records)."""
+
+    def __init__(
+        self, items: list, form: str = "crop", size: int = 320, fill: int = 0, depth: bool = False,
+        augment: bool = False, aug: dict | None = None, target_maps: str = "aga", maps: dict | None = None,
+        seed: int = 0,
+    ):  # fmt: skip
+        self.items, self.form, self.size, self.fill, self.depth = items, form, int(size), int(fill), bool(depth)
+        self.augment, self.target_maps, self.maps = augment, target_maps, dict(maps or {})
+        self.aug_cfg = GraspAugConfig(**(aug or {}))
+        self.aug = build_grasp_augment(self.aug_cfg, fill) if augment else None
+        self.rng = np.random.default_rng(seed)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def canvas(self, i: int, jitter: tuple[int, int] = (0, 0)):
+        """(image uint8 (S, S, 3), mask (S, S) bool, grasps in canvas pixels, depth or None) of item ``i``."""
+        s = self.size
+        if self.form == "crop":
+            r: TargetRecord = self.items[i]
+            ox, oy = r.center[0] - s // 2 + jitter[0], r.center[1] - s // 2 + jitter[1]
+            img = np.full((s, s, 3), self.fill, np.uint8)
+            mask = np.zeros((s, s), bool)
+            dep = np.full((s, s), np.nan, np.float32) if self.depth else None
+            ph, pw = r.patch_mask.shape
+            x0, y0 = r.origin[0] - ox, r.origin[1] - oy
+            sx0, sy0, sx1, sy1 = max(-x0, 0), max(-y0, 0), min(pw, s - x0), min(ph, s - y0)
+            if sx1 > sx0 and sy1 > sy0:
+                m = r.patch_mask[sy0:sy1, sx0:sx1]
+                win = (slice(y0 + sy0, y0 + sy1), slice(x0 + sx0, x0 + sx1))
+                img[win][m] = r.patch[sy0:sy1, sx0:sx1][m]
+                mask[win] = m
+                if dep is not None and r.patch_depth is not None:
+                    dep[win][m] = r.patch_depth[sy0:sy1, sx0:sx1][m]
+            grasps = [GraspLabel(g.cx - ox, g.cy - oy, g.angle, g.width, g.jaw, g.mode) for g in r.positives]
+            return img, mask, grasps, dep
+        recs: list[TargetRecord] = self.items[i]
+        scene_dir = recs[0].scene_dir
+        rgb = read_rgb(scene_dir / "rgb.png")
+        d = read_depth_m(scene_dir / "depth.png") if self.depth else None
+        lb = letterbox_scene(rgb, s, depth=d, fill=self.fill)
+        img, k, (px, py) = lb[:3]
+        dep = lb[3] if self.depth else None
+        mask = np.zeros((s, s), bool)
+        mask[py : s - py, px : s - px] = True
+        grasps = [
+            GraspLabel(g.cx * k + px, g.cy * k + py, g.angle, g.width * k, g.jaw * k, g.mode)
+            for r in recs
+            for g in r.positives
+        ]
+        return img, mask, grasps, dep
+
+    def __getitem__(self, i: int) -> dict:
+        jit = (0, 0)
+        if self.augment and self.form == "crop" and self.aug_cfg.jitter_px:
+            jit = tuple(int(v) for v in self.rng.integers(-self.aug_cfg.jitter_px, self.aug_cfg.jitter_px + 1, 2))
+        img, mask, grasps, dep = self.canvas(i, jit)
+        if self.aug is not None:
+            img, mask, grasps, dep = apply_grasp_augment(self.aug, img, mask, grasps, dep, self.fill)
+        hw = (self.size, self.size)
+        if self.target_maps == "grconv":
+            maps = render_grconv_maps(grasps, hw, self.maps.get("grconv_width_clip", 150.0))
+        else:
+            maps = render_aga_maps(grasps, hw, **{k: v for k, v in self.maps.items() if not k.startswith("grconv_")})
+        item = {k: torch.from_numpy(v) for k, v in maps.items()}
+        item["image"] = torch.from_numpy(network_input(img, dep if self.depth else None))
+        item["grasps"] = torch.tensor([g.as_row() for g in grasps], dtype=torch.float32).reshape(-1, 6)
+        item["index"] = i
+        return item
+
+
+def collate_grasp(items: list[dict]) -> dict:
+    """Stack the maps; pad ``grasps`` to (B, Gmax, 6) with ``n_grasps`` (B,)."""
+    out = {k: torch.stack([it[k] for it in items]) for k in items[0] if k not in ("grasps", "index")}
+    n = torch.tensor([len(it["grasps"]) for it in items])
+    g = torch.zeros(len(items), max(int(n.max()), 1), 6)
+    for b, it in enumerate(items):
+        g[b, : len(it["grasps"])] = it["grasps"]
+    out["grasps"], out["n_grasps"] = g, n
+    out["index"] = torch.tensor([it["index"] for it in items])
+    return out
+
+
+class GraspDataModule(L.LightningDataModule):
+    """Scenes of ``root`` (``splits/{train,val,test}.txt``) -> grasp samples in the chosen input form."""
+
+    def __init__(
+        self, root: str, form: str = "crop", size: int = 320, fill: int = 0, depth: bool = False,
+        batch_size: int = 8, num_workers: int = 1, target_maps: str = "aga", maps: dict | None = None,
+        aug: dict | None = None, limit_scenes: dict | int | None = None, seed: int = 0,
+    ):  # fmt: skip
+        super().__init__()
+        if form not in ("crop", "scene"):
+            raise ConfigError(f"data.form={form!r}: choose crop (isolated target) or scene (letterboxed frame)")
+        if target_maps not in ("aga", "grconv"):
+            raise ConfigError(f"data.target_maps={target_maps!r}: choose aga (AFFGA-Net) or grconv (GR-ConvNet)")
+        if int(size) % 16:
+            raise ConfigError(f"data.size={size} must be a multiple of 16 (output stride)")
+        self.root = Path(root) if root else None
+        self.form, self.size, self.fill, self.depth = form, int(size), int(fill), bool(depth)
+        self.batch_size, self.num_workers, self.seed = int(batch_size), int(num_workers), int(seed)
+        self.target_maps, self.maps, self.aug = target_maps, dict(maps or {}), dict(aug or {})
+        self.limit_scenes = limit_scenes
+        self.items: dict[str, list] = {}
+        self.summaries: dict[str, SplitSummary] = {}
+
+    @property
+    def data_version(self) -> str:
+        if self.root is None:
+            return ""
+        h = hashlib.sha256()
+        for f in [self.root / "catalog.yaml", *(self.root / "splits" / f"{s}.txt" for s in SPLITS)]:
+            if f.is_file():
+                h.update(f.read_bytes())
+        counts = ",".join(f"{k}={len(v)}" for k, v in self.items.items())
+        return f"{self.root.resolve()}@{h.hexdigest()[:12]} ({self.form}: {counts})"
+
+    def _limit(self, split: str) -> int | None:
+        lim = self.limit_scenes
+        if isinstance(lim, dict) or hasattr(lim, "get"):
+            lim = lim.get(split)
+        return int(lim) if lim else None
+
+    def load_split(self, split: str) -> tuple[list, SplitSummary]:
+        if self.root is None or not self.root.is_dir():
+            raise DataError(f"data.root={self.root}: no such folder; generate scenes with python -m sim_datagen")
+        dirs = scene_dirs(self.root, split)
+        if self._limit(split):
+            dirs = dirs[: self._limit(split)]
+        summ, items = SplitSummary(split, scenes=len(dirs)), []
+        for d in tqdm(dirs, desc=f"grasp data {split}", unit="scene", disable=None, leave=False):
+            try:
+                recs = scene_targets(d, with_pixels=self.form == "crop", depth=self.depth)
+            except DataError as err:
+                summ.bad.append(str(err))
+                continue
+            summ.targets += len(recs)
+            pos = [r for r in recs if r.positives]
+            summ.no_positive_targets += len(recs) - len(pos)
+            summ.no_positive_scenes += not pos
+            if self.form == "crop":
+                items += pos
+            elif pos:
+                items.append(recs)
+        summ.kept = len(items)
+        return items, summ
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.items:
+            return
+        for split in SPLITS:
+            self.items[split], self.summaries[split] = self.load_split(split)
+            log.info(self.summaries[split].line())
+            print(self.summaries[split].line())
+        if not self.items["train"]:
+            raise DataError(f"{self.root}: no training sample with a positive grasp")
+
+    def dataset(self, split: str, train: bool = False) -> GraspDataset:
+        return GraspDataset(
+            self.items[split], self.form, self.size, self.fill, self.depth, augment=train, aug=self.aug,
+            target_maps=self.target_maps, maps=self.maps, seed=self.seed,
+        )  # fmt: skip
+
+    def _loader(self, split: str, train: bool) -> DataLoader:
+        ds = self.dataset(split, train)
+        return DataLoader(
+            ds, batch_size=self.batch_size, shuffle=train, drop_last=train and len(ds) > self.batch_size,
+            num_workers=self.num_workers, persistent_workers=self.num_workers > 0, collate_fn=collate_grasp,
+            worker_init_fn=_seed_worker,
+        )  # fmt: skip
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val", False)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader("test", False)
+
+
+def _seed_worker(worker_id: int) -> None:
+    info = torch.utils.data.get_worker_info()
+    if info is not None:
+        info.dataset.rng = np.random.default_rng(torch.initial_seed() % 2**32)
