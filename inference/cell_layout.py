@@ -51,12 +51,12 @@ class BoxSpec:
     def T_world_box(self) -> np.ndarray:
         return pose(self.centre_world, rot_z(np.deg2rad(self.yaw_deg)))
 
-    def contains(self, p_world, margin_m: float = 0.0) -> bool:
-        """Is the world point inside the box's inner volume (x-y within the walls less ``margin_m``,
-        between the floor and the wall top)?"""
+    def contains(self, p_world, margin_m: float = 0.0, above_rim_m: float = 0.15) -> bool:
+        """Is the world point (a drug's centre) in the box: x-y within the inner walls less ``margin_m``, z
+        from the floor up to ``above_rim_m`` over the rim (a drug resting on others may stick out)?"""
         p = np.linalg.inv(self.T_world_box) @ np.r_[np.asarray(p_world, dtype=float)[:3], 1.0]
         hx, hy = self.inner_size_m[0] / 2 - margin_m, self.inner_size_m[1] / 2 - margin_m
-        return bool(abs(p[0]) <= hx and abs(p[1]) <= hy and -1e-3 <= p[2] <= self.wall_height_m)
+        return bool(abs(p[0]) <= hx and abs(p[1]) <= hy and -1e-3 <= p[2] <= self.wall_height_m + above_rim_m)
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,13 @@ from sim_datagen import gl  # noqa: F401
 import mujoco  # noqa: E402  isort: skip
 
 
+def _as_slice(idx: np.ndarray):
+    """``idx`` as a slice when it is a contiguous ascending run, else the index array itself."""
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
+
+
 @dataclass
 class Gains:
     natural_frequency_hz: float = 10.0
@@ -56,6 +63,10 @@ class JointTracker:
         self.lo = model.actuator_ctrlrange[self.act, 0].copy()
         self.hi = model.actuator_ctrlrange[self.act, 1].copy()
         self.gains = gains
+        # contiguous addresses (the arm's joints come first in the cell): slices index faster than arrays
+        self._q = _as_slice(self.qadr)
+        self._v = _as_slice(self.dadr)
+        self._u = _as_slice(self.act)
         self.kp, self.kd = gains.kp, gains.kd
         self._acc = np.zeros(model.nv)
         self._res = np.zeros(model.nv)
@@ -71,19 +82,19 @@ class JointTracker:
 
     def torque(self, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         """The law at the current state (call after ``mj_step1``), before saturation."""
-        d = self.data
-        e = q_ref - d.qpos[self.qadr]
-        ed = qd_ref - d.qvel[self.dadr]
-        self._acc[self.dadr] = qdd_ref + self.kp * e + self.kd * ed
+        d, v = self.data, self._v
+        e = q_ref - d.qpos[self._q]
+        ed = qd_ref - d.qvel[v]
+        self._acc[v] = qdd_ref + self.kp * e + self.kd * ed
         mujoco.mj_mulM(self.model, d, self._res, self._acc)
-        return self._res[self.dadr] + d.qfrc_bias[self.dadr] + self.damping * qd_ref
+        return self._res[v] + d.qfrc_bias[v] + self.damping * qd_ref
 
     def apply(self, q_ref, qd_ref, qdd_ref) -> None:
         """Set the motor torques for the current state (after ``mj_step1``), saturated at the torque limits."""
         tau = self.torque(q_ref, qd_ref, qdd_ref)
         clipped = np.clip(tau, self.lo, self.hi)
         self.saturated = bool(np.any(clipped != tau))
-        self.data.ctrl[self.act] = clipped
+        self.data.ctrl[self._u] = clipped
 
     def step(self, q_ref, qd_ref, qdd_ref) -> None:
         """One physics step tracking (q_ref, qd_ref, qdd_ref): mj_step1, the law, mj_step2."""

@@ -77,6 +77,8 @@ class SimRobot:
         self._is_env = np.zeros(model.ngeom, bool)
         for name in env_geoms:
             self._is_env[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)] = True
+        # (geom1, geom2) -> a robot-cell pair, either order: one lookup per contact per step
+        self._pair = np.outer(self._is_robot, self._is_env) | np.outer(self._is_env, self._is_robot)
         self.stop_on_collision = bool(coll.get("stop_on_collision", True))
         self.q_cmd = self.tracker.q  # the last commanded joint reference (held between motions)
 
@@ -115,12 +117,11 @@ class SimRobot:
         d = self.data
         if d.ncon == 0:
             return set()
-        g = d.contact.geom[: d.ncon]
-        fwd = self._is_robot[g[:, 0]] & self._is_env[g[:, 1]]
-        rev = self._is_robot[g[:, 1]] & self._is_env[g[:, 0]]
-        if not (fwd.any() or rev.any()):
+        g = d.contact.geom
+        hit = self._pair[g[:, 0], g[:, 1]]
+        if not hit.any():
             return set()
-        return {(int(a), int(b)) for a, b in g[fwd]} | {(int(b), int(a)) for a, b in g[rev]}
+        return {(int(a), int(b)) if self._is_robot[a] else (int(b), int(a)) for a, b in g[hit]}
 
     def _new_collision(self, allowed: dict) -> str | None:
         """The first contact pair not in ``allowed``: pairs already touching when a motion started (e.g. after
