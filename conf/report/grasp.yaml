@@ -1,0 +1,28 @@
+# python -m evaluation report=grasp checkpoint=outputs/grasp/main_iaffga_s0/checkpoints/best-XXX.ckpt
+#   [report.study.enabled=true] [report.physical.max_targets=300]
+# checkpoint: a grasp .ckpt (exported into the report folder) or an exported .onnx with its card.
+module: grasp
+data_root: ${paths.data_dir}/synth/v2
+split: test
+limit_scenes: null          # score only the first N test scenes
+threads: 2                  # onnxruntime intra-op threads (the fps target is for 2)
+timing_targets: 40          # test targets timed (x 3 repeats)
+physical:
+  enabled: true
+  max_targets: null         # null: every test target with a positive grasp; else a seeded subset
+  no_positive: true         # also trial the top-1 grasp on the targets without a positive (own category)
+  workers: 1
+study:                      # Table 3 rows; runs cached under <report_dir>/runs/<model>_s<seed>/
+  enabled: false
+  models: [iaffga, affga, grconvnet]
+  seeds: [0, 1]
+  # one budget for every row: a fixed number of optimizer steps (the same samples seen), not wall clock, so
+  # a slower network or a busier machine does not get fewer updates
+  budget: [experiment=grasp_cpu, trainer.max_time=null, ++trainer.max_steps=900, trainer.val_check_interval=300]
+  limit_scenes: null
+  timing_targets: 20
+  physical_targets: 150     # seeded subset of the positive test targets trialled per run (0 = none)
+speed_configs:              # untrained networks timed in onnxruntime (decode included)
+  affga_resnet101_paper: {_target_: training.models.affga.AFFGANet, depth: 101, backbone_width: 1.0, width: 1.0}
+  affga_resnet18_full_width: {_target_: training.models.affga.AFFGANet, depth: 18, backbone_width: 1.0, width: 1.0}
+speed_repeats: 5

@@ -1,0 +1,295 @@
+"""``python -m evaluation report=grasp checkpoint=...`` -- the grasp network through what is deployed.
+
+For the model of ``checkpoint`` (a ``.ckpt``, exported into the report folder first, or an ``.onnx`` with its
+card) on every target of the test split (isolated-target form, ``inference.grasp_detector.GraspDetector``):
+
+- **rectangle metric** (Cornell: angle <= 30 deg mod pi, IoU > 0.25 against some positive) of the top-1 grasp, on
+  the targets with at least one positive grasp; targets without one are their own category (how often the
+  detector still proposes a grasp, and, when trialled, how often that grasp holds);
+- **fps** in onnxruntime on ``report.threads`` threads, crop + network + decoding included, with ``uptime``;
+- **physical trials** (``inference.sim.grasp_trial.run_trials``): the scene rebuilt in MuJoCo, the top-1 grasp
+  executed by the free-floating gripper (approach, close, lift 10 cm, hold 1 s); success rate beside the
+  rectangle metric and the disagreement table of the two;
+- **Table 3 rows** (``report.study``, ``evaluation.reports.grasp_study``): IAFFGA / AFFGA (BCE) / GR-ConvNet
+  trained at one budget for several seeds, mean +- s.d.; a re-run reuses finished runs;
+- the onnxruntime speed of the paper's ResNet-101 configuration (``report.speed_configs``, untrained weights).
+
+Writes ``grasp.md``, ``grasp.json``, ``targets.jsonl`` (one line per target) and ``samples.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+from omegaconf import DictConfig
+from tqdm import tqdm
+
+from datasets.errors import ConfigError, DataError
+from datasets.grasp_data import grasp_label, is_positive, read_rgb
+from datasets.grasp_maps import GraspLabel
+from datasets.labelme import load_labelme
+from datasets.splits import read_split
+from evaluation.grasp_metrics import rectangle_correct
+from inference.grasp_decode import GraspRect, draw_rects
+from inference.grasp_detector import GraspDetector
+
+TARGET_ACC, TARGET_PHYS, TARGET_FPS = 0.97, 0.95, 20.0
+
+
+@dataclass
+class Target:
+    scene_dir: Path
+    group_id: int
+    cls: str
+    mask: np.ndarray
+    positives: list[GraspLabel]
+    n_grasps: int
+
+
+@dataclass
+class SceneTargets:
+    scene_dir: Path
+    rgb: np.ndarray
+    targets: list[Target] = field(default_factory=list)
+
+
+def iter_scenes(root: Path, split: str, limit: int | None = None):
+    """Yield the scenes of a split with their targets (every instance with a visible mask)."""
+    ids = read_split(root, split)[: limit or None]
+    for sid in ids:
+        d = root / sid
+        meta = json.loads((d / "meta.json").read_text())
+        sample = load_labelme(d / f"{d.name}.json", class_map=sorted({i["class"] for i in meta["instances"]}),
+                              load_image=False)  # fmt: skip
+        masks = dict(zip(sample.group_ids, sample.masks))
+        st = SceneTargets(d, read_rgb(d / "rgb.png"))
+        for inst in meta["instances"]:
+            m = masks.get(inst["group_id"])
+            if m is None or not m.any():
+                continue
+            pos = [grasp_label(g) for g in inst.get("grasps", []) if is_positive(g)]
+            st.targets.append(Target(d, int(inst["group_id"]), inst["class"], m, pos, len(inst.get("grasps", []))))
+        yield st
+
+
+def load_detector(path: str | Path, out_dir: Path, name: str, threads: int) -> GraspDetector:
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"checkpoint={path} does not exist; pass a grasp .ckpt or an exported .onnx")
+    if path.suffix == ".ckpt":
+        from training.export import export
+
+        path = export(path, out_dir / "models", name=name)
+    return GraspDetector.from_card(path.with_suffix(".json"), threads=threads)
+
+
+def as_rect(g) -> GraspRect:
+    return GraspRect(g.center_px[0], g.center_px[1], g.angle_rad, g.width_px, g.jaw_size_px or g.width_px / 2, g.score)
+
+
+def rect_from_record(g: dict) -> GraspRect:
+    w = float(g["width_px"])
+    return GraspRect(g["center_px"][0], g["center_px"][1], g["angle_rad"], w, g.get("jaw_size_px") or w / 2, g["score"])
+
+
+def score_targets(det: GraspDetector, root: Path, split: str, limit: int | None, desc: str = "targets") -> list[dict]:
+    """One record per target: category, top-1 grasp (or the no-graspable-region reason), rectangle verdict."""
+    out = []
+    n_scenes = len(read_split(root, split)[: limit or None])
+    for st in tqdm(iter_scenes(root, split, limit), total=n_scenes, desc=desc, unit="scene", disable=None):
+        for t in st.targets:
+            res = det.detect_on_target(st.rgb, t.mask)
+            rec = {"scene_dir": str(t.scene_dir), "group_id": t.group_id, "class": t.cls,
+                   "category": "positive" if t.positives else "no_positive", "n_positives": len(t.positives)}  # fmt: skip
+            if not res:
+                rec |= {"grasp": None, "reason": res.reason, "rect_correct": False if t.positives else None}
+            else:
+                g = res[0]
+                rec["grasp"] = {"center_px": list(g.center_px), "angle_rad": g.angle_rad, "width_px": g.width_px,
+                                "jaw_size_px": g.jaw_size_px, "score": g.score}  # fmt: skip
+                rec["rect_correct"] = bool(rectangle_correct(as_rect(g), t.positives)) if t.positives else None
+            out.append(rec)
+    return out
+
+
+def rect_accuracy(records: list[dict]) -> float:
+    pos = [r for r in records if r["category"] == "positive"]
+    return sum(bool(r["rect_correct"]) for r in pos) / max(len(pos), 1)
+
+
+def uptime() -> str:
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "uptime unavailable"
+
+
+def time_detector(det: GraspDetector, root: Path, split: str, n: int, repeats: int = 3) -> dict:
+    """Median ms of ``detect_on_target`` (crop + network + decode) and of the network alone, at the card size."""
+    samples = []
+    for st in iter_scenes(root, split, max(n // 2, 1)):
+        samples += [(st.rgb, t.mask) for t in st.targets if t.positives]
+        if len(samples) >= n:
+            break
+    samples = samples[:n]
+    if not samples:
+        raise DataError(f"{root}/{split}: no target to time")
+    for rgb, m in samples[:3]:
+        det.detect_on_target(rgb, m)
+    full, net = [], []
+    x = np.zeros((det.size, det.size, 3), np.uint8)
+    c0 = time.process_time()
+    for _ in range(repeats):
+        for rgb, m in samples:
+            t0 = time.perf_counter()
+            det.detect_on_target(rgb, m)
+            full.append((time.perf_counter() - t0) * 1000)
+            t0 = time.perf_counter()
+            det.raw(x)
+            net.append((time.perf_counter() - t0) * 1000)
+    cpu_ms = (time.process_time() - c0) * 1000 / len(full)  # process CPU (all threads) per crop+network+decode + network
+    ms = float(np.median(full))
+    return {"ms_full": ms, "fps_full": 1000 / ms, "ms_network": float(np.median(net)), "n": len(full),
+            "cpu_ms_per_frame_and_network": cpu_ms,
+            "threads": det.session.get_session_options().intra_op_num_threads, "uptime": uptime()}  # fmt: skip
+
+
+def physical(records: list[dict], max_targets: int | None, workers: int, seed: int, categories=("positive",)) -> dict:
+    """Run the top-1 grasps of (a seeded subset of) the targets in MuJoCo; fills ``record["trial"]``."""
+    from inference.grasp_pose import Grasp2D
+    from inference.sim.grasp_trial import run_trials
+
+    cand = [i for i, r in enumerate(records) if r["category"] in categories]
+    if max_targets and len(cand) > max_targets:
+        cand = sorted(np.random.default_rng(seed).choice(cand, int(max_targets), replace=False).tolist())
+    items, idx = [], []
+    for i in cand:
+        g = records[i]["grasp"]
+        if g is None:  # no grasp proposed: a failed pick without running anything
+            records[i]["trial"] = {"success": False, "reason": f"no grasp proposed: {records[i]['reason']}"}
+            continue
+        items.append((records[i]["scene_dir"], records[i]["group_id"],
+                      Grasp2D(tuple(g["center_px"]), g["angle_rad"], g["width_px"], g["score"], g["jaw_size_px"])))  # fmt: skip
+        idx.append(i)
+    for i, res in zip(idx, run_trials(items, workers=workers, progress=True)):
+        records[i]["trial"] = {"success": bool(res.success), "reason": res.reason, "lift_m": res.lift_m,
+                               "slip_m": res.slip_m}  # fmt: skip
+    return summarise_physical(records)
+
+
+def summarise_physical(records: list[dict]) -> dict:
+    out = {}
+    for cat in ("positive", "no_positive"):
+        tr = [r for r in records if r["category"] == cat and "trial" in r]
+        if not tr:
+            continue
+        succ = [r["trial"]["success"] for r in tr]
+        d = {"n": len(tr), "success_rate": float(np.mean(succ))}
+        reasons: dict[str, int] = {}
+        for r in tr:
+            if not r["trial"]["success"]:
+                key = r["trial"]["reason"].split(":")[0]
+                reasons[key] = reasons.get(key, 0) + 1
+        d["failures"] = reasons
+        if cat == "positive":
+            rc = [bool(r["rect_correct"]) for r in tr]
+            both = {
+                "rect_ok_phys_ok": sum(a and b for a, b in zip(rc, succ)),
+                "rect_ok_phys_fail": sum(a and not b for a, b in zip(rc, succ)),
+                "rect_fail_phys_ok": sum(b and not a for a, b in zip(rc, succ)),
+                "rect_fail_phys_fail": sum(not a and not b for a, b in zip(rc, succ)),
+            }
+            d["agreement"] = both
+            d["disagreement_rate"] = (both["rect_ok_phys_fail"] + both["rect_fail_phys_ok"]) / len(tr)
+            d["rect_acc_same_targets"] = float(np.mean(rc))
+        out[cat] = d
+    return out
+
+
+def sample_figure(records: list[dict], root: Path, path: Path, n: int = 12) -> None:
+    """A grid of 160x160 crops around targets: GT positives red, top-1 green; title = rect / physical verdict."""
+    picks = [r for r in records if r["category"] == "positive"]
+    bad = [r for r in picks if not r["rect_correct"] or not r.get("trial", {}).get("success", True)]
+    chosen = (bad[: n // 2] + [r for r in picks if r not in bad][: n - min(len(bad), n // 2)])[:n]
+    tiles = []
+    for r in chosen:
+        d = Path(r["scene_dir"])
+        rgb = read_rgb(d / "rgb.png")
+        meta = json.loads((d / "meta.json").read_text())
+        inst = next(i for i in meta["instances"] if i["group_id"] == r["group_id"])
+        gts = [grasp_label(g) for g in inst["grasps"] if is_positive(g)]
+        preds = [rect_from_record(r["grasp"])] if r["grasp"] else []
+        img = draw_rects(rgb, preds, gts)
+        cx, cy = (int(preds[0].cx), int(preds[0].cy)) if preds else (int(gts[0].cx), int(gts[0].cy))
+        x0, y0 = min(max(cx - 80, 0), img.shape[1] - 160), min(max(cy - 80, 0), img.shape[0] - 160)
+        tile = cv2.resize(img[y0 : y0 + 160, x0 : x0 + 160], (240, 240), interpolation=cv2.INTER_NEAREST)
+        phys = r.get("trial")
+        label = f"rect {'ok' if r['rect_correct'] else 'X'}" + (f" phys {'ok' if phys['success'] else 'X'}" if phys else "")
+        cv2.putText(tile, label, (4, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+        tiles.append(tile)
+    if not tiles:
+        return
+    cols = 4
+    while len(tiles) % cols:
+        tiles.append(np.zeros_like(tiles[0]))
+    rows = [np.concatenate(tiles[i : i + cols], 1) for i in range(0, len(tiles), cols)]
+    cv2.imwrite(str(path), cv2.cvtColor(np.concatenate(rows, 0), cv2.COLOR_RGB2BGR))
+
+
+def write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def run(cfg: DictConfig) -> Path:
+    from evaluation.reports.grasp_render import render
+
+    rc = cfg.report
+    out = Path(str(cfg.report_dir))
+    out.mkdir(parents=True, exist_ok=True)
+    root = Path(str(rc.data_root))
+    if not (root / "splits" / f"{rc.split}.txt").is_file():
+        raise DataError(f"report.data_root={root}: no splits/{rc.split}.txt (generate with python -m sim_datagen)")
+    result: dict = {"data_root": str(root), "split": rc.split}
+    if cfg.checkpoint:
+        det = load_detector(cfg.checkpoint, out, "main", int(rc.threads))
+        records = score_targets(det, root, rc.split, rc.limit_scenes, "rect metric")
+        main = {"checkpoint": str(cfg.checkpoint), "card": {k: det.card.get(k) for k in ("net", "loss", "data_version",
+                "metrics", "parameters", "input")}, "rect_acc": rect_accuracy(records)}  # fmt: skip
+        main["n_positive"] = sum(r["category"] == "positive" for r in records)
+        main["n_no_positive"] = sum(r["category"] == "no_positive" for r in records)
+        main["no_positive_proposed"] = sum(r["category"] == "no_positive" and r["grasp"] is not None for r in records)
+        main["speed"] = time_detector(det, root, rc.split, int(rc.timing_targets))
+        print(f"rect acc {main['rect_acc']:.4f} on {main['n_positive']} targets; {main['speed']['fps_full']:.1f} fps")
+        if rc.physical.enabled:
+            cats = ("positive", "no_positive") if rc.physical.no_positive else ("positive",)
+            main["physical"] = physical(records, rc.physical.max_targets, int(rc.physical.workers), int(cfg.seed), cats)
+        with open(out / "targets.jsonl", "w") as f:
+            for r in records:
+                f.write(json.dumps(r) + "\n")
+        sample_figure(records, root, out / "samples.png")
+        result["main"] = main
+    if rc.study.enabled:
+        from evaluation.reports.grasp_study import run_study
+
+        result["study"] = run_study(cfg, out, root)
+    if rc.speed_configs:
+        from evaluation.reports.grasp_study import time_configs
+
+        result["speed_configs"] = time_configs(rc.speed_configs, out, int(rc.threads), int(rc.speed_repeats))
+    if not (cfg.checkpoint or rc.study.enabled or rc.speed_configs):
+        raise ConfigError("nothing to report: pass checkpoint=..., report.study.enabled=true or report.speed_configs")
+    write_atomic(out / "grasp.json", json.dumps(result, indent=2, default=float))
+    md = render(result)
+    write_atomic(out / "grasp.md", md)
+    print(md)
+    return out / "grasp.md"
+

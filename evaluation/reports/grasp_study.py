@@ -1,0 +1,138 @@
+"""Table 3 of the paper as a study: IAFFGA (focal) / AFFGA (BCE) / GR-ConvNet x seeds at one budget, mean +- s.d.
+
+Each (model, seed) trains into ``<report_dir>/runs/<model>_s<seed>`` with ``training.train.train`` on configs
+composed from conf/train.yaml (``evaluation.reports.seg_ablation.train_run``), then its best checkpoint is
+exported and scored like the main model: rectangle metric on the test targets, fps, physical trials on a seeded
+subset. ``eval.json`` marks a scored run, so a re-run skips it (and several processes can share one report_dir,
+one model/seed each, then a last call with all of them aggregates).
+
+``time_configs`` times untrained networks (e.g. the paper's ResNet-101 AFFGA-Net) in onnxruntime, decode included.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from evaluation.reports.grasp import (
+    load_detector,
+    physical,
+    rect_accuracy,
+    score_targets,
+    time_detector,
+    uptime,
+    write_atomic,
+)
+
+
+def score_run(cfg: DictConfig, ckpt: Path, run_dir: Path, root: Path) -> dict:
+    rc, st = cfg.report, cfg.report.study
+    det = load_detector(ckpt, run_dir, "model", int(rc.threads))
+    records = score_targets(det, root, rc.split, st.limit_scenes or rc.limit_scenes, f"score {run_dir.name}")
+    res = {"checkpoint": str(ckpt), "rect_acc": rect_accuracy(records),
+           "n_positive": sum(r["category"] == "positive" for r in records),
+           "speed": time_detector(det, root, rc.split, int(st.timing_targets)),
+           "val_metrics": det.card.get("metrics", {})}  # fmt: skip
+    if st.physical_targets:
+        res["physical"] = physical(records, int(st.physical_targets), int(rc.physical.workers), int(cfg.seed))
+    return res
+
+
+def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
+    from evaluation.reports.seg_ablation import best_checkpoint, train_run
+
+    st = cfg.report.study
+    budget = [str(b) for b in st.budget]
+    runs: dict[str, list[dict]] = {}
+    for model in st.models:
+        for seed in st.seeds:
+            run_dir = out / "runs" / f"{model}_s{seed}"
+            cache = run_dir / "eval.json"
+            if cache.exists():
+                runs.setdefault(model, []).append(json.loads(cache.read_text()))
+                continue
+            trained = run_dir / "trained.json"
+            if trained.exists():
+                info = json.loads(trained.read_text())
+            else:
+                print(f"== training {model} seed {seed} -> {run_dir}")
+                threads = [f"torch_threads={cfg.torch_threads}"] if cfg.get("torch_threads") else []
+                t0 = time.time()
+                overrides = [f"model={model}", *budget, f"data.root={root}", *threads, f"seed={seed}", "test=false"]
+                ckpt = train_run(overrides, run_dir)
+                info = {"checkpoint": str(ckpt), "train_min": (time.time() - t0) / 60, "overrides": overrides,
+                        "uptime_after": uptime()}  # fmt: skip
+                write_atomic(trained, json.dumps(info, indent=2))
+            res = {"model": model, "seed": int(seed), **info}
+            res |= score_run(cfg, Path(info["checkpoint"]) if info.get("checkpoint") else best_checkpoint(run_dir),
+                             run_dir, root)  # fmt: skip
+            write_atomic(cache, json.dumps(res, indent=2, default=float))
+            runs.setdefault(model, []).append(res)
+    return {"budget": budget, "runs": runs, "aggregate": aggregate(runs)}
+
+
+def _mean_sd(xs: list[float]) -> tuple[float, float]:
+    a = np.asarray(xs, float)
+    return float(a.mean()), float(a.std(ddof=1)) if len(a) > 1 else float("nan")
+
+
+def aggregate(runs: dict[str, list[dict]]) -> dict:
+    agg = {}
+    for model, rs in runs.items():
+        row = {"n_seeds": len(rs), "seeds": [r["seed"] for r in rs]}
+        row["rect_acc"] = _mean_sd([r["rect_acc"] for r in rs])
+        row["fps"] = _mean_sd([r["speed"]["fps_full"] for r in rs])
+        row["train_min"] = _mean_sd([r.get("train_min", float("nan")) for r in rs])
+        phys = [r["physical"]["positive"] for r in rs if r.get("physical", {}).get("positive")]
+        if phys:
+            row["physical"] = _mean_sd([p["success_rate"] for p in phys])
+            row["disagreement"] = _mean_sd([p["disagreement_rate"] for p in phys])
+            row["physical_n"] = [p["n"] for p in phys]
+        agg[model] = row
+    return agg
+
+
+def time_configs(configs: DictConfig | dict, out: Path, threads: int, repeats: int) -> dict:
+    """onnxruntime ms per 320x320 input (decode included) of untrained networks ``{name: net node}``."""
+    import hydra
+    import onnxruntime as ort
+    import torch
+
+    from inference.grasp_decode import decode
+    from training.grasp import AGA_OUTPUTS, GRCONV_OUTPUTS, _Deploy
+
+    res = {}
+    for name, node in OmegaConf.to_container(configs, resolve=True).items():
+        size = int(node.pop("size", 320))
+        net = hydra.utils.instantiate(node, in_ch=3).eval()
+        kind = "grconv" if type(net).__name__ == "GRConvNet" else "aga"
+        names = list(GRCONV_OUTPUTS if kind == "grconv" else AGA_OUTPUTS)
+        path = out / "speed" / f"{name}.onnx"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with torch.no_grad():
+            torch.onnx.export(_Deploy(net), (torch.zeros(1, 3, size, size),), str(path), opset_version=17,
+                              dynamo=False, input_names=["image"], output_names=names)  # fmt: skip
+        so = ort.SessionOptions()
+        so.intra_op_num_threads, so.inter_op_num_threads, so.log_severity_level = threads, 1, 3
+        sess = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+        x = np.random.default_rng(0).standard_normal((1, 3, size, size)).astype(np.float32) * 0.2
+
+        def once(sess=sess, x=x, names=names, kind=kind) -> None:
+            outs = sess.run(None, {"image": x})
+            decode({n: o[0] for n, o in zip(names, outs)}, kind, 1)
+
+        once()
+        ts = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            once()
+            ts.append((time.perf_counter() - t0) * 1000)
+        ms = float(np.median(ts))
+        res[name] = {"ms": ms, "fps": 1000 / ms, "parameters": int(sum(p.numel() for p in net.parameters())),
+                     "threads": threads, "size": size, "uptime": uptime()}  # fmt: skip
+        print(f"speed {name}: {ms:.1f} ms ({1000 / ms:.1f} fps), {res[name]['parameters'] / 1e6:.2f} M params")
+    return res
