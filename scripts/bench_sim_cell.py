@@ -108,14 +108,21 @@ def bench_reach(cell: SimCell) -> None:
 
 
 def bench_reset(cell: SimCell, n: int) -> None:
-    walls, drops = [], []
+    """Reset time of 10-drug piles (random looks), and whether the arm at home shows in the camera image."""
+    walls, drops, arm_px = [], [], []
     for seed in range(100, 100 + n):
         cell.reset(seed, n_drugs=10)
         walls.append(cell.reset_stats["wall_s"])
         drops.append(cell.reset_stats["settle_s"])
+        mujoco.mj_forward(cell.model, cell.data)
+        geom_map, _ = cell.renderer.segment_depth(cell.data)
+        arm_px.append(int(np.isin(geom_map, np.flatnonzero(cell.robot._is_robot)).sum()))
     print(
         f"RESET 10-drug pile over {n} seeds: wall median {np.median(walls):.3f} s, max {np.max(walls):.3f} s "
         f"(drop settle {np.median(drops):.2f} simulated s median) [{load()}]"
+    )
+    print(
+        f"VIEW arm/gripper pixels in the camera image at home (random looks, camera jitter): max {max(arm_px)}"
     )
 
 

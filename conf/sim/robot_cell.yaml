@@ -6,3 +6,4 @@ randomize_look: true          # lights, tray colour, camera pose jitter drawn pe
 depth_noise: true             # D435-like depth noise on capture (conf/datagen.yaml depth_noise); invalid = NaN
 settle_s: 0.3                 # physics after moving the settled pile into the arm's model (arm holding home)
 tray_margin_m: 0.01           # a drug counts as in the tray when its centre is within the walls + this
+arm_shadows: true             # the arm and gripper cast shadows (the data set has no arm: false removes them)

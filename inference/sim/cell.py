@@ -41,7 +41,7 @@ import mujoco  # noqa: E402  isort: skip
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 DATAGEN_KEYS = ("drop", "settle", "randomize", "render", "labels", "grasps", "depth_noise", "lowres")
-CELL_KEYS = {"seed", "randomize_look", "depth_noise", "settle_s", "tray_margin_m"}
+CELL_KEYS = {"seed", "randomize_look", "depth_noise", "settle_s", "tray_margin_m", "arm_shadows"}
 
 
 def cell_config(cfg: Mapping | None = None) -> DictConfig:
@@ -154,6 +154,10 @@ class SimCell:
         gripper = add_gripper(spec, parent=flange, pos=(0.0, 0.0, 0.0), params=self.gripper_params)
         box_geoms = add_dispensing_box(spec, self.layout.box)
         tray_geoms = [g.name for g in spec.geoms if g.name.startswith("tray_")]
+        if not self.cfg.cell.get("arm_shadows", True):
+            for g in spec.geoms:
+                if g.name.startswith((arm.prefix + "_", gripper.name + "_")):
+                    g.castshadow = False
         model = spec.compile()
         data = mujoco.MjData(model)
         self.model, self.data, self.placements = model, data, placements
