@@ -5,14 +5,23 @@ Layouts read (DESIGN.md data contract):
 - a user's LabelMe folder (``data=labelme data.root=...``): ``root/*.json`` next to their images; with no
   ``splits/`` folder the files are split by a seeded shuffle (val/test fractions from the config).
 
-Every scene is decoded once (``datasets.labelme.load_labelme``) and cached at training resolution (longest side
-= imgsz) as an RGB image + a uint16 instance-id map, so epochs cost augmentation only. Evaluation splits also
-keep the ground truth at the original resolution as COCO RLEs, for pycocotools.
+``data.cache=ram`` (default, ultralytics' ``cache=ram``): every training scene is decoded once
+(``datasets.labelme.load_labelme``) and kept at training resolution (longest side = imgsz) as an RGB image + a
+uint16 instance-id map, so the loader worker only augments (v2 at imgsz 320: 384 kB a scene, 806 MB for its
+2100 training scenes). The estimate is checked against the free RAM before decoding; a set that would not fit
+falls back to ``cache=none`` (decode in the loader worker at every use: ~12 ms a scene, x4 with mosaic) with a
+warning. Evaluation splits are always decoded once, and keep the ground truth at the original resolution as
+COCO RLEs for pycocotools.
+
+``data.val_subset=N``: validation during fit uses a fixed subset of N val scenes (a seeded choice, the same
+every epoch), so it is cheap enough to run every epoch; ``trainer.validate`` after fit (``training.train``
+does it when a subset is set) and ``trainer.test`` use the full splits.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import multiprocessing as mp
 import random
 import warnings
@@ -21,9 +30,11 @@ from pathlib import Path
 
 import lightning as L
 import numpy as np
+import psutil
 import torch
+from lightning.pytorch.trainer.states import TrainerFn
 from pycocotools import mask as mask_utils
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import DataLoader, Dataset, Subset
 from tqdm import tqdm
 
 from datasets.errors import DataError
@@ -31,14 +42,17 @@ from datasets.labelme import DEFAULT_CLASS_NAMES, LabelmeWarning, find_labelme_f
 from datasets.seg_transforms import Sample, apply_transform, build_transform, resize_longest
 
 SPLITS = ("train", "val", "test")
+CACHE_CHOICES = ("ram", "none")
+RAM_FRACTION = 0.7  # cache=ram only if the estimate fits in this fraction of the available memory
 
 
 @dataclass
 class SceneRecord:
     scene_id: str
-    sample: Sample  # cache resolution
+    sample: Sample | None  # cache resolution; None with cache=none (decoded from ``path`` at every use)
     orig_hw: tuple[int, int]
     gt_rles: list = field(default_factory=list)  # original-resolution COCO RLEs (evaluation splits)
+    path: Path | None = None
 
 
 def resolve_classes(classes) -> list[str]:
@@ -99,7 +113,11 @@ def load_scene(json_path: Path, classes: list[str], imgsz: int, keep_rles: bool)
             rle = mask_utils.encode(np.asfortranarray(m.astype(np.uint8)))
             rle["counts"] = rle["counts"].decode("ascii")
             rles.append(rle)
-    return SceneRecord(json_path.stem, sample, (s.height, s.width), rles)
+    return SceneRecord(json_path.stem, sample, (s.height, s.width), rles, Path(json_path))
+
+
+def sample_nbytes(sample: Sample) -> int:
+    return int(sample.image.nbytes + sample.instances.nbytes)
 
 
 class SegDataset(Dataset):
@@ -112,8 +130,10 @@ class SegDataset(Dataset):
         augment: bool,
         aug: dict | None = None,
         mosaic_open=None,
+        classes: list[str] | None = None,
     ):
         self.records, self.imgsz, self.augment = records, imgsz, augment
+        self.classes = resolve_classes(classes)
         self.aug = dict(aug or {})
         self.transform = build_transform(imgsz, augment, **self.aug)
         self.transform_single = build_transform(imgsz, augment, **{**self.aug, "mosaic": 0.0})
@@ -129,12 +149,17 @@ class SegDataset(Dataset):
     def __len__(self) -> int:
         return len(self.records)
 
+    def sample(self, i: int) -> Sample:
+        """Scene i at cache resolution: from the RAM cache, or decoded now (``cache=none``)."""
+        rec = self.records[i]
+        if rec.sample is not None:
+            return rec.sample
+        return load_scene(rec.path, self.classes, self.imgsz, keep_rles=False).sample
+
     def __getitem__(self, i: int) -> dict:
         rec = self.records[i]
-        others = (
-            [self.records[j].sample for j in random.choices(range(len(self)), k=3)] if self.mosaic else None
-        )
-        out = apply_transform(self.transform if others else self.transform_single, rec.sample, others)
+        others = [self.sample(j) for j in random.choices(range(len(self)), k=3)] if self.mosaic else None
+        out = apply_transform(self.transform if others else self.transform_single, self.sample(i), others)
         h0, w0 = rec.orig_hw
         r = self.imgsz / max(h0, w0)
         pad = ((self.imgsz - round(w0 * r)) / 2, (self.imgsz - round(h0 * r)) / 2)
@@ -190,6 +215,8 @@ class SegDataModule(L.LightningDataModule):
         seed: int = 0,
         limit_scenes: int | None = None,
         aug: dict | None = None,
+        cache: str = "ram",
+        val_subset: int | None = None,
     ):
         super().__init__()
         self.root = Path(root) if root else None
@@ -200,10 +227,17 @@ class SegDataModule(L.LightningDataModule):
         self.aug = dict(aug or {})
         self.records: dict[str, list[SceneRecord]] = {}
         self.mosaic_open = mp.Value("b", 1, lock=False)
-        if self.imgsz % 32:
-            from datasets.errors import ConfigError
+        from datasets.errors import ConfigError
 
+        if self.imgsz % 32:
             raise ConfigError(f"data.imgsz={imgsz} must be a multiple of 32")
+        self.cache = "none" if cache in (None, False) else str(cache)
+        if self.cache not in CACHE_CHOICES:
+            raise ConfigError(f"data.cache={cache!r}: choose one of {', '.join(CACHE_CHOICES)}")
+        if val_subset is not None and int(val_subset) < 1:
+            raise ConfigError(f"data.val_subset={val_subset}: a number of val scenes >= 1, or null for all")
+        self.val_subset = None if val_subset is None else int(val_subset)
+        self.cache_mb = 0.0  # RAM held by the training-scene cache, measured after decoding
 
     @property
     def data_version(self) -> str:
@@ -226,10 +260,16 @@ class SegDataModule(L.LightningDataModule):
         for split, paths in files.items():
             if self.limit_scenes:
                 paths = paths[: int(self.limit_scenes)]
+            if split == "train" and (self.cache == "none" or not self._ram_cache_fits(paths)):
+                self.records[split] = [self._lazy_record(p) for p in paths]
+                continue
             self.records[split] = [
                 self._decode(p, keep_rles=split != "train")
                 for p in tqdm(paths, desc=f"decode {split}", unit="scene", disable=None, leave=False)
             ]
+            if split == "train":
+                self.cache_mb = sum(sample_nbytes(r.sample) for r in self.records[split]) / 1e6
+                print(f"data.cache=ram: {len(paths)} training scenes decoded once, {self.cache_mb:.0f} MB in RAM")
         if not self.records["val"]:
             self.records["val"] = self.records["train"][: max(1, len(self.records["train"]) // 5)]
 
@@ -246,6 +286,39 @@ class SegDataModule(L.LightningDataModule):
             SegDataModule._decoded[key] = load_scene(path, self.classes, self.imgsz, keep_rles=keep_rles)
         return SegDataModule._decoded[key]
 
+    def _ram_cache_fits(self, paths: list[Path]) -> bool:
+        """Estimate the RAM cache from the first scene; False (with a warning) if it would not fit."""
+        if not paths:
+            return True
+        one = sample_nbytes(load_scene(paths[0], self.classes, self.imgsz, keep_rles=False).sample)
+        need, free = one * len(paths), psutil.virtual_memory().available
+        if need <= RAM_FRACTION * free:
+            return True
+        warnings.warn(
+            f"data.cache=ram needs ~{need / 1e6:.0f} MB for {len(paths)} training scenes at imgsz {self.imgsz} "
+            f"but {free / 1e6:.0f} MB are available; decoding in the loader instead (data.cache=none). "
+            f"Lower data.imgsz, data.limit_scenes, or free memory to cache.",
+            stacklevel=2,
+        )
+        self.cache = "none"
+        return False
+
+    def _lazy_record(self, path: Path) -> SceneRecord:
+        """A training scene decoded at every use (cache=none): only its id and original size are read now."""
+        try:
+            raw = json.loads(Path(path).read_text())
+            hw = (int(raw["imageHeight"]), int(raw["imageWidth"]))
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise DataError(f"{path}: cannot read imageHeight/imageWidth ({err}); is it a LabelMe JSON?") from err
+        return SceneRecord(path.stem, None, hw, [], path)
+
+    def val_indices(self) -> list[int]:
+        """The fixed validation subset used during fit (seeded, sorted), or every val scene."""
+        n = len(self.records["val"])
+        if not self.val_subset or self.val_subset >= n:
+            return list(range(n))
+        return sorted(random.Random(self.seed).sample(range(n), self.val_subset))
+
     def close_mosaic(self) -> bool:
         """Turn mosaic off for the rest of training (ultralytics' ``close_mosaic``); False if it was not on."""
         was_open = bool(self.mosaic_open.value) and self.aug.get("mosaic", 1.0) > 0
@@ -259,7 +332,10 @@ class SegDataModule(L.LightningDataModule):
             augment=train,
             aug=self.aug,
             mosaic_open=self.mosaic_open if train else None,
+            classes=self.classes,
         )
+        if split == "val" and self._fitting():
+            ds = Subset(ds, self.val_indices())  # meta["index"] stays the index in records["val"]
         return DataLoader(
             ds,
             batch_size=self.batch_size,
@@ -269,6 +345,10 @@ class SegDataModule(L.LightningDataModule):
             persistent_workers=self.num_workers > 0,
             collate_fn=collate_seg,
         )
+
+    def _fitting(self) -> bool:
+        trainer = getattr(self, "trainer", None)
+        return trainer is not None and trainer.state.fn == TrainerFn.FITTING
 
     def train_dataloader(self) -> DataLoader:
         return self._loader("train", True)

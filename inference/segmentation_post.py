@@ -3,6 +3,8 @@
 The network (exported ONNX) sees a letterboxed RGB image and returns
 ``pred`` (B, N, 5 + nc + nm): decoded xywh in input pixels, objectness and class probabilities
 (both already sigmoid), and nm raw mask coefficients; and ``proto`` (B, nm, H/4, W/4).
+The anchor-free head (model card ``"objectness": false``) returns ``pred`` (B, N, 4 + nc + nm), the same
+without the objectness column: the class probability is the score (``non_max_suppression(objectness=False)``).
 Nothing here imports torch.
 """
 
@@ -110,27 +112,34 @@ def non_max_suppression(
     multi_label: bool = False,
     nm: int = 32,
     backend: str = "opencv",
+    objectness: bool = True,
 ) -> list[np.ndarray]:
     """Filter decoded YOLOv5-seg output ``pred`` (B, N, 5 + nc + nm) into per-image detections.
 
+    ``objectness=False``: anchor-free output (B, N, 4 + nc + nm), score = cls.
     score = obj × cls; candidates with obj and score above ``conf_thres`` go through greedy NMS per
     class (boxes offset by class × MAX_WH) unless ``agnostic``. ``multi_label`` keeps every class
     above threshold for a box (as YOLOv5 validation does), otherwise the best class only.
     Returns, per image, an array (n, 6 + nm): x1, y1, x2, y2, score, class, mask coefficients;
     boxes in input pixels, sorted by descending score, at most ``max_det`` rows.
     """
+    k = 5 if objectness else 4  # columns before the class scores
     if pred.ndim != 3:
-        raise ValueError(f"pred must be (B, N, 5+nc+nm), got shape {pred.shape}")
-    nc = pred.shape[2] - 5 - nm
+        raise ValueError(f"pred must be (B, N, {k}+nc+nm), got shape {pred.shape}")
+    nc = pred.shape[2] - k - nm
     if nc < 1:
         raise ValueError(f"pred has {pred.shape[2]} channels, too few for nm={nm} mask coefficients")
     nms = NMS_BACKENDS[backend]
     out = []
     for x in pred:
-        x = x[x[:, 4] > conf_thres]
-        cls_scores = x[:, 5 : 5 + nc] * x[:, 4:5]
+        if objectness:
+            x = x[x[:, 4] > conf_thres]
+            cls_scores = x[:, 5 : 5 + nc] * x[:, 4:5]
+        else:
+            x = x[x[:, 4 : 4 + nc].max(1) > conf_thres]
+            cls_scores = x[:, 4 : 4 + nc]
         boxes = xywh2xyxy(x[:, :4])
-        coeffs = x[:, 5 + nc :]
+        coeffs = x[:, k + nc :]
         if multi_label:
             i, j = np.nonzero(cls_scores > conf_thres)
             det = np.concatenate([boxes[i], cls_scores[i, j, None], j[:, None].astype(x.dtype), coeffs[i]], 1)

@@ -3,8 +3,9 @@
 ONNX contract (written by ``training.segmentation.SegmentationModule.export_onnx``):
 - input ``images`` float32 (1, 3, H, W): letterboxed RGB / 255;
 - output ``pred`` (1, N, 5 + nc + nm): xywh in input pixels, sigmoid objectness, sigmoid class scores, nm raw
-  mask coefficients; output ``proto`` (1, nm, H/4, W/4).
-The JSON model card beside the ONNX gives classes, input_size, normalisation, strides, anchors and nm.
+  mask coefficients; output ``proto`` (1, nm, H/4, W/4). The anchor-free head (card ``"objectness": false``)
+  has no objectness column: ``pred`` (1, N, 4 + nc + nm).
+The JSON model card beside the ONNX gives classes, input_size, normalisation, strides, anchors, nm, objectness.
 
     seg = Segmenter.from_card("models/yolo_easb.onnx")
     dets = seg(rgb)             # rgb: HxWx3 uint8
@@ -182,6 +183,7 @@ class Segmenter:
         self.card = card
         self.class_names: list[str] = [str(c) for c in card["classes"]]
         self.nm = int(card.get("nm", 32))
+        self.objectness = bool(card.get("objectness", True))  # cards before the anchor-free head: YOLOv5's
         self.stride = int(max(card.get("strides") or [32]))
         norm = card.get("normalisation") or card.get("normalization") or {}
         self.mean = np.asarray(
@@ -239,16 +241,19 @@ class Segmenter:
         t1 = time.perf_counter()
         pred, proto = self.session.run(["pred", "proto"], {"images": x})
         t2 = time.perf_counter()
-        if pred.shape[2] != 5 + len(self.class_names) + self.nm:
+        k = 5 if self.objectness else 4
+        if pred.shape[2] != k + len(self.class_names) + self.nm:
             from datasets.errors import DataError
 
             raise DataError(
                 f"{self.onnx_path}: 'pred' has {pred.shape[2]} channels but the card lists "
-                f"{len(self.class_names)} classes and nm={self.nm} (expected {5 + len(self.class_names) + self.nm})"
+                f"{len(self.class_names)} classes, nm={self.nm} and objectness={self.objectness} "
+                f"(expected {k + len(self.class_names) + self.nm})"
             )
         det = non_max_suppression(
-            pred, self.conf, self.iou, self.max_det, nm=self.nm, multi_label=self.multi_label
-        )[0]
+            pred, self.conf, self.iou, self.max_det, nm=self.nm, multi_label=self.multi_label,
+            objectness=self.objectness,
+        )[0]  # fmt: skip
         masks = assemble_masks(proto[0], det[:, 6:], det[:, :4], x.shape[2:], rgb.shape[:2], ratio, pad)
         t3 = time.perf_counter()
         class_ids = det[:, 5].astype(np.int64)

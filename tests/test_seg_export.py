@@ -1,5 +1,6 @@
 """Export parity: a YOLO-EASB checkpoint exported with ``training.export`` runs in onnxruntime with the same
-outputs as torch (to 1e-3) on random and drawn inputs, and ``inference.Segmenter`` reproduces the torch path."""
+outputs as torch (to 1e-3) on random and drawn inputs, and ``inference.Segmenter`` reproduces the torch path;
+for both heads (``model.net.head=anchor|anchor_free``)."""
 
 import json
 
@@ -35,11 +36,13 @@ def drawn_scene(h=240, w=320, seed=0) -> np.ndarray:
     return img
 
 
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory):
+@pytest.fixture(scope="module", params=["anchor", "anchor_free"])
+def exported(tmp_path_factory, request):
     torch.manual_seed(0)
     module = SegmentationModule(
-        net={"scale": "n", "spp": "e_a_sppfcspc", "neck": "bifpnc"}, imgsz=160, export_size=INPUT_HW
+        net={"scale": "n", "spp": "e_a_sppfcspc", "neck": "bifpnc", "head": request.param},
+        imgsz=160,
+        export_size=INPUT_HW,
     )
     ema = module.ema_model
     with torch.no_grad():  # non-trivial BN statistics, so the check does not run on an identity-like net
@@ -76,8 +79,10 @@ def test_card_describes_the_contract(exported):
     _, onnx_path = exported
     card = json.loads(onnx_path.with_suffix(".json").read_text())
     assert len(card["classes"]) == 10 and card["input_size"] == list(INPUT_HW)
-    assert card["strides"] == [8, 16, 32] and np.array(card["anchors"]).shape == (3, 3, 2)
-    assert card["nm"] == 32
+    anchor = card["head"] == "anchor"
+    assert card["strides"] == [8, 16, 32]
+    assert np.array(card["anchors"]).shape == (3, 3, 2) if anchor else card["anchors"] == []
+    assert card["nm"] == 32 and card["objectness"] is anchor
     sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
     assert [i.name for i in sess.get_inputs()] == ["images"]
     assert {o.name for o in sess.get_outputs()} == {"pred", "proto"}
@@ -92,8 +97,9 @@ def test_onnxruntime_matches_torch(exported, kind):
         img, _, _ = letterbox(drawn_scene(), INPUT_HW)
         x = np.ascontiguousarray(img.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
     (tp, tq), (op, oq) = _torch(model, x), _ort(onnx_path, x)
-    n = sum(3 * (INPUT_HW[0] // s) * (INPUT_HW[1] // s) for s in (8, 16, 32))
-    assert tp.shape == op.shape == (1, n, 5 + 10 + 32)
+    na, k = (3, 5) if model.objectness else (1, 4)  # cells per grid point, columns before the class scores
+    n = sum(na * (INPUT_HW[0] // s) * (INPUT_HW[1] // s) for s in (8, 16, 32))
+    assert tp.shape == op.shape == (1, n, k + 10 + 32)
     assert tq.shape == oq.shape == (1, 32, INPUT_HW[0] // 4, INPUT_HW[1] // 4)
     np.testing.assert_allclose(op, tp, rtol=1e-3, atol=1e-3)
     np.testing.assert_allclose(oq, tq, rtol=1e-3, atol=1e-3)
@@ -107,7 +113,7 @@ def test_segmenter_reproduces_the_torch_path(exported):
     img, ratio, pad = letterbox(rgb, INPUT_HW)
     x = np.ascontiguousarray(img.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
     pred, proto = _torch(model, x)
-    ref = non_max_suppression(pred, 0.001, 0.6, 60)[0]
+    ref = non_max_suppression(pred, 0.001, 0.6, 60, objectness=model.objectness)[0]
     assert len(dets) == len(ref) > 0
     ref_boxes = scale_boxes(ref[:, :4], ratio, pad, rgb.shape[:2])
     ref_masks = assemble_masks(proto[0], ref[:, 6:], ref[:, :4], INPUT_HW, rgb.shape[:2], ratio, pad)

@@ -67,7 +67,11 @@ class StopAtBatch(Callback):
 def _fit(tmp_path: Path, extra_callbacks=(), **trainer_kw):
     model = TinyRegressor()
     ckpt = FinalStateCheckpoint(
-        dirpath=tmp_path / "ckpt", filename="best-{epoch:03d}", monitor="val/score", mode="max", save_last=True
+        dirpath=tmp_path / "ckpt",
+        filename="best-{epoch:03d}",
+        monitor="val/score",
+        mode="max",
+        save_last=True,
     )
     trainer = L.Trainer(
         accelerator="cpu", logger=L.pytorch.loggers.CSVLogger(tmp_path, name="", version=""),
@@ -131,7 +135,9 @@ def test_early_stop_request_mid_epoch(tmp_path):
 
 
 def test_keyboard_interrupt_validates_and_saves_the_final_state(tmp_path):
-    model, trainer, _ = _fit(tmp_path, [StopAtBatch(7, ctrl_c=True)], max_epochs=10, check_val_every_n_epoch=5)
+    model, trainer, _ = _fit(
+        tmp_path, [StopAtBatch(7, ctrl_c=True)], max_epochs=10, check_val_every_n_epoch=5
+    )
     with pytest.raises(SystemExit):  # Lightning's graceful Ctrl-C shutdown exits with status 1
         trainer.fit(model, _loader(), _loader())
     last = _last(tmp_path)

@@ -155,7 +155,9 @@ class RunSummary(Callback):
     """At the end of fit: write ``results.png`` from ``metrics.csv`` and print where everything is.
 
     Also measures training throughput: images per second of the training batches, data loading included and
-    validation excluded, logged per epoch as ``train/img_per_s`` and printed for the whole run; and logs
+    validation excluded, logged per epoch as ``train/img_per_s`` and printed for the whole run, with the share
+    of that time the loop waited for the next batch (``train/data_wait_frac``: the loader is the bottleneck
+    when it is large); and logs
     ``time/wall_min`` (wall minutes since the fit started, validation included, continued across a resume)
     with every validation, so ``results.png`` draws the monitored metric against wall time.
     """
@@ -164,9 +166,10 @@ class RunSummary(Callback):
         self.output_dir = Path(output_dir)
         self.monitor = monitor
         self.mode = mode
-        self.images = self.seconds = 0.0
-        self._epoch_images = self._epoch_seconds = 0.0
+        self.images = self.seconds = self.wait_seconds = 0.0
+        self._epoch_images = self._epoch_seconds = self._epoch_wait = 0.0
         self._t = None
+        self._wait = 0.0
         self._wall_offset_s = 0.0  # wall seconds of the run before a resume
         self._fit_t0: float | None = None
 
@@ -192,20 +195,27 @@ class RunSummary(Callback):
 
     def on_train_epoch_start(self, trainer, pl_module) -> None:
         self._t = time.perf_counter()
-        self._epoch_images = self._epoch_seconds = 0.0
+        self._epoch_images = self._epoch_seconds = self._epoch_wait = 0.0
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
+        # from the end of the previous batch to here: fetching this batch (+ the loop's own bookkeeping)
+        self._wait = time.perf_counter() - self._t if self._t is not None else 0.0
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
         now = time.perf_counter()
         if self._t is not None and trainer.current_epoch + batch_idx > 0:  # the first batch carries warm-up
             self._epoch_images += _batch_len(batch)
             self._epoch_seconds += now - self._t
+            self._epoch_wait += self._wait
         self._t = now
 
     def on_train_epoch_end(self, trainer, pl_module) -> None:
         self.images += self._epoch_images
         self.seconds += self._epoch_seconds
+        self.wait_seconds += self._epoch_wait
         if self._epoch_seconds > 0:
             pl_module.log("train/img_per_s", self._epoch_images / self._epoch_seconds, on_epoch=True)
+            pl_module.log("train/data_wait_frac", self._epoch_wait / self._epoch_seconds, on_epoch=True)
 
     def on_exception(self, trainer, pl_module, exception: BaseException) -> None:
         if isinstance(exception, KeyboardInterrupt) and trainer.state.fn == TrainerFn.FITTING:
@@ -232,7 +242,8 @@ class RunSummary(Callback):
         if self.seconds > 0:
             lines.append(
                 f"train speed    : {self.images / self.seconds:.2f} img/s ({int(self.images)} images, "
-                f"data loading included, validation excluded)"
+                f"data loading included, validation excluded; waiting for data "
+                f"{100 * self.wait_seconds / self.seconds:.1f}% of it)"
             )
         if self.monitor:
             lines.append(f"best {self.monitor:<9}: {float(score):.4f}" if score is not None else f"best {self.monitor}: n/a")

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from lightning.pytorch.callbacks import Timer
+from lightning.pytorch.trainer.states import TrainerFn
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from datasets.coco import CATEGORY_OFFSET, predictions_to_coco
@@ -27,6 +28,7 @@ from training.base import ExportableModule
 from training.ema import ModelEMA
 from training.loggers import find_rerun
 from training.losses import YoloSegLoss
+from training.losses.yolo_af_seg_loss import AnchorFreeSegLoss
 from training.models.yolo_easb import YoloSeg
 
 
@@ -37,12 +39,14 @@ def _plain(cfg) -> dict:
 
 
 class SegmentationModule(ExportableModule):
-    """``net``: YoloSeg kwargs; ``loss``: YoloSegLoss gains; ``optim``: YOLOv5 hyp; ``val``: NMS thresholds."""
+    """``net``: YoloSeg kwargs; ``loss``: YoloSegLoss gains (anchor head); ``loss_af``: AnchorFreeSegLoss gains
+    and assigner (``net.head=anchor_free``); ``optim``: YOLOv5 hyp; ``val``: NMS thresholds."""
 
     def __init__(
         self,
         net: DictConfig | dict | None = None,
         loss: DictConfig | dict | None = None,
+        loss_af: DictConfig | dict | None = None,
         optim: DictConfig | dict | None = None,
         ema: DictConfig | dict | None = None,
         val: DictConfig | dict | None = None,
@@ -62,7 +66,8 @@ class SegmentationModule(ExportableModule):
         # plain containers only, so checkpoints load with torch.load(weights_only=True) (ckpt_path= resume)
         self.save_hyperparameters(
             {
-                "net": _plain(net), "loss": _plain(loss), "optim": _plain(optim), "ema": _plain(ema),
+                "net": _plain(net), "loss": _plain(loss), "loss_af": _plain(loss_af), "optim": _plain(optim),
+                "ema": _plain(ema),
                 "val": _plain(val), "classes": classes, "imgsz": int(imgsz),
                 "export_size": None if export_size is None else [int(x) for x in export_size],
                 "export_name": str(export_name),
@@ -74,9 +79,16 @@ class SegmentationModule(ExportableModule):
         self.class_names = resolve_classes(classes)
         self.net_cfg = _plain(net)
         self.net = YoloSeg(nc=len(self.class_names), **self.net_cfg)
-        self.criterion = YoloSegLoss(
-            self.net.anchors, self.net.strides, len(self.class_names), self.net.nm, imgsz, **_plain(loss)
-        )
+        if self.net.head_kind == "anchor":
+            self.criterion = YoloSegLoss(
+                self.net.anchors, self.net.strides, len(self.class_names), self.net.nm, imgsz, **_plain(loss)
+            )
+            self.loss_names = ("box", "seg", "obj", "cls")
+        else:
+            self.criterion = AnchorFreeSegLoss(
+                self.net.strides, len(self.class_names), self.net.nm, self.net.head.reg_max, **_plain(loss_af)
+            )
+            self.loss_names = AnchorFreeSegLoss.item_names
         self.optim_cfg = {
             "name": "sgd", "lr0": 0.01, "lrf": 0.01, "momentum": 0.937, "weight_decay": 5e-4, "nesterov": True,
             "warmup_epochs": 3.0, "warmup_min_iters": 100, "warmup_momentum": 0.8, "warmup_bias_lr": 0.1,
@@ -210,12 +222,13 @@ class SegmentationModule(ExportableModule):
         images = batch["images"]
         if self.channels_last:
             images = images.contiguous(memory_format=torch.channels_last)
-        preds, proto = self._training_forward()(images)
+        out = self._training_forward()(images)  # anchor: (raw, proto); anchor-free: (raw, coefs, proto)
+        proto = out[-1]
         masks = (
             F.avg_pool2d(batch["masks"][:, None].float(), 4)[:, 0] if len(batch["masks"]) else batch["masks"]
         )
         masks = masks.reshape(-1, *proto.shape[2:]).float()
-        loss, items = self.criterion(preds, proto, batch["targets"], masks)
+        loss, items = self.criterion(*out, batch["targets"], masks)
         self.manual_backward(loss)
         if ni - self._last_opt_step >= accumulate:
             if self.optim_cfg["grad_clip"]:
@@ -225,7 +238,7 @@ class SegmentationModule(ExportableModule):
             self.ema.update(self.net)
             self._last_opt_step = ni
         bs = batch["images"].shape[0]
-        for name, v in zip(("box", "seg", "obj", "cls"), items):
+        for name, v in zip(self.loss_names, items):
             self.log(f"train/{name}_loss", v, on_step=True, on_epoch=True, batch_size=bs)
         self.log("train/loss", items.sum(), on_step=True, on_epoch=True, prog_bar=True, batch_size=bs)
         self.log("train/lr", opt.optimizer.param_groups[1]["lr"], on_step=True, batch_size=bs)
@@ -237,8 +250,13 @@ class SegmentationModule(ExportableModule):
 
     on_test_epoch_start = on_validation_epoch_start
 
+    def _val_split(self) -> str:
+        """"val" during fit (the ``data.val_subset`` scenes, if set); "val_full" for ``trainer.validate``,
+        which sees the whole split."""
+        return "val" if self.trainer.state.fn == TrainerFn.FITTING else "val_full"
+
     def validation_step(self, batch: dict, batch_idx: int) -> None:
-        self._eval_step(batch, batch_idx, "val")
+        self._eval_step(batch, batch_idx, self._val_split())
 
     def test_step(self, batch: dict, batch_idx: int) -> None:
         self._eval_step(batch, batch_idx, "test")
@@ -249,7 +267,9 @@ class SegmentationModule(ExportableModule):
         v = self.val_cfg
         pred, proto = self.ema_model(batch["images"])
         pred, proto = pred.float().cpu().numpy(), proto.float().cpu().numpy()
-        dets = non_max_suppression(pred, v["conf"], v["iou"], v["max_det"], nm=self.net.nm)
+        dets = non_max_suppression(
+            pred, v["conf"], v["iou"], v["max_det"], nm=self.net.nm, objectness=self.net.objectness
+        )
         input_hw = tuple(batch["images"].shape[2:])
         for i, (det, meta) in enumerate(zip(dets, batch["meta"])):
             image_id = int(meta["index"]) + 1
@@ -270,7 +290,7 @@ class SegmentationModule(ExportableModule):
 
     def _ground_truth(self, split: str) -> dict:
         dm = self.trainer.datamodule
-        records = dm.records[split] or dm.records["val"]
+        records = dm.records.get(split.removesuffix("_full")) or dm.records["val"]
         images, anns = [], []
         from pycocotools import mask as mask_utils
 
@@ -311,11 +331,16 @@ class SegmentationModule(ExportableModule):
     def on_validation_epoch_end(self) -> None:
         if self.trainer.sanity_checking:
             return
-        metrics = self._eval_epoch_end("val")
+        split = self._val_split()
+        metrics = self._eval_epoch_end(split)
+        if split != "val":
+            return
         key = self.hparams.monitor
         better = (lambda a, b: a > b) if self.hparams.monitor_mode == "max" else (lambda a, b: a < b)
         if key in metrics and (key not in self.best_metrics or better(metrics[key], self.best_metrics[key])):
-            self.best_metrics = {k: float(v) for k, v in metrics.items()} | {"epoch": int(self.current_epoch)}
+            self.best_metrics = {k: float(v) for k, v in metrics.items()} | {
+                "epoch": int(self.current_epoch), "val_scenes": len(self._eval["seen"])
+            }
 
     def on_test_epoch_end(self) -> None:
         self._eval_epoch_end("test")
@@ -387,8 +412,10 @@ class SegmentationModule(ExportableModule):
             "normalisation": "rgb/255",
             "letterbox": True,
             "strides": [int(s) for s in model.strides.tolist()],
-            "anchors": model.anchors.tolist(),
+            "anchors": model.anchors.tolist() if model.head_kind == "anchor" else [],
             "nm": int(model.nm),
+            "head": model.head_kind,
+            "objectness": bool(model.objectness),  # pred is (B, N, 5+nc+nm) with it, (B, N, 4+nc+nm) without
             "metrics": dict(self.best_metrics),
             "data_version": self.data_version,
             "model_cfg": dict(self.net_cfg) | {"nc": len(self.class_names)},

@@ -33,6 +33,9 @@ def train(cfg: DictConfig) -> dict:
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
     if cfg.get("test") and not trainer.fast_dev_run:
         best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
+        if getattr(datamodule, "val_subset", None):  # fit validated a subset: score the whole val split once
+            for r in trainer.validate(model, datamodule=datamodule, ckpt_path=best or None, weights_only=False):
+                metrics.update({k: float(v) for k, v in r.items()})
         results = trainer.test(model, datamodule=datamodule, ckpt_path=best or None, weights_only=False)
         for r in results:
             metrics.update({k: float(v) for k, v in r.items()})

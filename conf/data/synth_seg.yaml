@@ -9,6 +9,8 @@ val_fraction: 0.2        # only for folders without splits/
 test_fraction: 0.1
 seed: ${seed}
 limit_scenes: null       # cap scenes per split (quick runs)
+cache: ram               # ram: decode each training scene once, keep it in RAM (checked against free memory) | none
+val_subset: null         # N: validate on a fixed N-scene subset during fit (every epoch), the full split after fit
 aug:                     # YOLOv5 hyp.scratch-low
   hsv_h: 0.015
   hsv_s: 0.7

@@ -1,6 +1,7 @@
 # @package _global_
 # YOLO-EASB (paper: YOLOv5-seg + E-A-SPPFCSPC + BiFPNC):  python -m training model=yolo_easb
 # Every part is switchable:  model.net.spp=sppf|sppfcspc|e_a_sppfcspc   model.net.neck=fpn_pan|bifpnc
+#   model.net.head=anchor|anchor_free  (YOLOv5's anchor head, the paper's; or the YOLOv8-style decoupled head)
 # The paper's 4-row ablation as one multirun:
 #   python -m training -m model=yolo_easb model.net.spp=sppf,e_a_sppfcspc model.net.neck=fpn_pan,bifpnc
 defaults:
@@ -16,13 +17,22 @@ model:
     eca_gamma: 1.5         # paper Eq. 1
     eca_b: 1.0             # paper Eq. 1
     bifpn_eps: 1.0e-4      # paper Eq. 3
-  loss:                    # YOLOv5-seg hyp.scratch-low
+    head: anchor           # anchor (YOLOv5-seg, paper Tables 1-2) | anchor_free (decoupled, DFL, TAL; YOLOv8-seg)
+    reg_max: 16            # anchor_free: DFL bins per box side
+  loss:                    # anchor head: YOLOv5-seg hyp.scratch-low
     box: 0.05
     cls: 0.5
     obj: 1.0
     anchor_t: 4.0
     balance: [4.0, 1.0, 0.4]
     label_smoothing: 0.0
+  loss_af:                 # anchor_free head: YOLOv8 gains and task-aligned assigner
+    box: 7.5               # CIoU (the mask loss uses this gain too)
+    cls: 0.5               # BCE against the task-aligned soft targets
+    dfl: 1.5               # distribution focal loss
+    topk: 10               # cells per object
+    alpha: 0.5             # t = s^alpha * u^beta
+    beta: 6.0
   optim:
     name: sgd              # sgd (YOLOv5) | adamw (ultralytics' choice for short runs; see experiment=seg_cpu)
     lr0: 0.01

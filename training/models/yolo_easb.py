@@ -3,9 +3,12 @@
 One class, ``YoloSeg``, covers the whole ablation: ``spp`` in {sppf, sppfcspc, e_a_sppfcspc} and
 ``neck`` in {fpn_pan, bifpnc}. ``spp=sppf, neck=fpn_pan`` is the YOLOv5-seg baseline; ``e_a_sppfcspc`` +
 ``bifpnc`` is YOLO-EASB. Scales follow YOLOv5 (n: depth 0.33 width 0.25, s: 0.33 / 0.50).
+``head`` picks the detection head on top of either: ``anchor`` (YOLOv5-seg's, the paper's) or ``anchor_free``
+(``training.models.yolo_head_af.DecoupledSegmentHead``, the YOLOv8-seg design).
 
-Forward, training mode: ([P3, P4, P5] raw maps (B, 3, H_l, W_l, 5+nc+nm), proto (B, nm, H/4, W/4)).
-Forward, eval/export:   (pred (B, N, 5+nc+nm) decoded as YOLOv5-seg export does, proto (B, nm, H/4, W/4)).
+Anchor head, training mode: ([P3, P4, P5] raw maps (B, 3, H_l, W_l, 5+nc+nm), proto (B, nm, H/4, W/4)).
+Anchor head, eval/export:   (pred (B, N, 5+nc+nm) decoded as YOLOv5-seg export does, proto (B, nm, H/4, W/4)).
+Anchor-free head: see its module (training: raw maps, coefficients, proto; eval: pred (B, N, 4+nc+nm), proto).
 Input: RGB float in [0, 1], NCHW, H and W multiples of 32.
 """
 
@@ -17,11 +20,13 @@ import torch
 from torch import nn
 
 from training.models.yolo_blocks import C3, SPPF, SPPFCSPC, BiFPNCFusion, Conv, Proto
+from training.models.yolo_head_af import DecoupledSegmentHead
 
 ANCHORS = ((10, 13, 16, 30, 33, 23), (30, 61, 62, 45, 59, 119), (116, 90, 156, 198, 373, 326))
 SCALES = {"n": (0.33, 0.25), "s": (0.33, 0.50), "m": (0.67, 0.75), "l": (1.0, 1.0)}
 SPP_CHOICES = ("sppf", "sppfcspc", "e_a_sppfcspc")
 NECK_CHOICES = ("fpn_pan", "bifpnc")
+HEAD_CHOICES = ("anchor", "anchor_free")
 
 
 def _width(c: int, width: float) -> int:
@@ -156,8 +161,12 @@ class YoloSeg(nn.Module):
         anchors=ANCHORS,
         strides=(8, 16, 32),
         bias_init_imgsz: int = 640,
+        head: str = "anchor",
+        reg_max: int = 16,
     ):
         super().__init__()
+        if head not in HEAD_CHOICES:
+            raise ValueError(f"model.net.head={head!r}: choose one of {', '.join(HEAD_CHOICES)}")
         if spp not in SPP_CHOICES:
             raise ValueError(f"model.net.spp={spp!r}: choose one of {', '.join(SPP_CHOICES)}")
         if neck not in NECK_CHOICES:
@@ -169,16 +178,27 @@ class YoloSeg(nn.Module):
         depth, width = SCALES.get(scale, (None, None))
         depth = depth_multiple if depth_multiple is not None else depth
         width = width_multiple if width_multiple is not None else width
-        self.nc, self.nm = nc, nm
+        self.nc, self.nm, self.head_kind = nc, nm, head
         self.backbone = Backbone(depth, width, spp, eca_gamma, eca_b)
         self.neck = Neck(self.backbone.out_channels, depth, neck, bifpn_eps)
-        self.head = SegmentHead(nc, self.neck.out_channels, _width(256, width), nm, anchors, strides)
+        npr = _width(256, width)
+        if head == "anchor":
+            self.head = SegmentHead(nc, self.neck.out_channels, npr, nm, anchors, strides)
+        else:
+            self.head = DecoupledSegmentHead(nc, self.neck.out_channels, npr, nm, strides, reg_max)
         self.head.init_biases(bias_init_imgsz)
 
     @property
+    def objectness(self) -> bool:
+        """Whether ``pred`` carries an objectness column (anchor head: 5+nc+nm; anchor-free: 4+nc+nm)."""
+        return self.head_kind == "anchor"
+
+    @property
     def anchors(self) -> torch.Tensor:
-        """(nl, na, 2) anchor sizes in input pixels."""
-        return self.head.anchors
+        """(nl, na, 2) anchor sizes in input pixels; (nl, 0, 2) for the anchor-free head."""
+        if self.head_kind == "anchor":
+            return self.head.anchors
+        return torch.zeros(len(self.head.strides), 0, 2)
 
     @property
     def strides(self) -> torch.Tensor:
