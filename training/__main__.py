@@ -25,7 +25,7 @@ def main(cfg: DictConfig) -> float | None:
             raise
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
-    except hydra.errors.InstantiationError as err:
+    except hydra.errors.InstantiationException as err:
         cause = err.__cause__
         if isinstance(cause, (DataError, ConfigError, FileNotFoundError)) and os.environ.get("HYDRA_FULL_ERROR") != "1":
             print(f"error: {cause}", file=sys.stderr)

@@ -14,6 +14,8 @@ early_stopping:
   mode: ${model.monitor_mode}
   patience: 100
   check_finite: true
+  check_on_train_epoch_end: false   # check after validation: a run resumed from a validation-end last.ckpt
+                                    # starts by ending that epoch, before any new validation metric exists
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: step

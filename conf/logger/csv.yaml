@@ -1,5 +1,5 @@
 csv:
-  _target_: lightning.pytorch.loggers.CSVLogger
+  _target_: training.loggers.ResumableCSVLogger   # appends on resume
   save_dir: ${paths.output_dir}
   name: ""
   version: ""

@@ -1,6 +1,6 @@
 # metrics.csv (CSVLogger) + run.rrd (rerun, offline) in the run folder.
 csv:
-  _target_: lightning.pytorch.loggers.CSVLogger
+  _target_: training.loggers.ResumableCSVLogger   # appends on resume
   save_dir: ${paths.output_dir}
   name: ""
   version: ""
