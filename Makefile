@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test lint install gpu-install clean bench
+.PHONY: demo test lint install gpu-install clean bench reliability
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -46,6 +46,12 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python scripts/bench_datagen.py
+
+# Reliability suite (issue 11; not part of `make test`): corrupt inputs for every reader, datagen and training
+# killed and resumed, 10^4 planner problems, the episode loop's faults; one table -> outputs/reports/reliability/
+RELIABILITY_ARGS ?=
+reliability: $(STAMP)
+	OMP_NUM_THREADS=1 $(BIN)/python -m evaluation.reliability $(RELIABILITY_ARGS)
 
 clean:
 	rm -rf outputs multirun .pytest_cache .ruff_cache
