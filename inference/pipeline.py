@@ -32,6 +32,7 @@ from datasets.errors import ConfigError
 
 from .camera import Frame
 from .grasp_pose import Grasp2D, Grasp3D, GraspPoseError, grasp_to_world
+from .oracle_grasps import end_cap_grasp
 from .selection import GraspSelector, Instance, Score, SelectionWeights, oracle_rank
 
 PERCEPTIONS = ("oracle", "learned")
@@ -77,7 +78,7 @@ def _pick_oracle_grasp(inst: Instance) -> Grasp2D | None:
 
     def key(g):
         d = float(np.hypot(*(np.asarray(g["center_px"]) - c)))
-        return (not g.get("on_top", True), d)
+        return (g.get("mode") == "end_cap", not g.get("on_top", True), d)
 
     return Grasp2D.from_meta(min(free, key=key))
 
@@ -127,6 +128,7 @@ class Pipeline:
         self.margin_m = float(g.get("margin_m", 0.01))
         self.stroke_m = float(g.get("stroke_m", 0.085))
         self.top_k = int(g.get("top_k", 3))
+        self.end_cap_grasps = bool(g.get("oracle_end_caps", True))
         self.ground_truth = ground_truth
         self.faults = faults
         self.segmenter = self.detector = self.sr = None
@@ -195,7 +197,7 @@ class Pipeline:
             lr = self._low_res(frame.rgb)
             image = cv2.resize(lr, frame.rgb.shape[1::-1], interpolation=cv2.INTER_CUBIC)
         t0 = time.perf_counter()
-        instances = self._instances(image)
+        instances = self._instances(image, frame)
         t["segmentation"] = (time.perf_counter() - t0) * 1e3
         if self.faults is not None and self.faults.fire("model_empty"):
             instances = []
@@ -221,21 +223,22 @@ class Pipeline:
         t["selection"] = (time.perf_counter() - t0) * 1e3
         return Perception(frame, image, instances, scores, ranking, t)
 
-    def _instances(self, image: np.ndarray) -> list[Instance]:
+    def _instances(self, image: np.ndarray, frame: Frame) -> list[Instance]:
         if self.perception == "oracle":
-            return [
-                Instance(
-                    np.asarray(d["mask"], bool),
-                    str(d["class"]),
-                    1.0,
-                    int(d["group_id"]),
-                    float(d["completeness"]),
-                    bool(d["on_top"]),
-                    list(d.get("grasps") or []),
-                )
-                for d in self.ground_truth()
-                if np.asarray(d["mask"]).any()
-            ]
+            out = []
+            for d in self.ground_truth():
+                mask = np.asarray(d["mask"], bool)
+                if not mask.any():
+                    continue
+                grasps = list(d.get("grasps") or [])
+                spec = self.selector.specs.get(str(d["class"]))
+                if self.end_cap_grasps and spec is not None and "pose" in d:
+                    g = end_cap_grasp(spec, d["pose"], mask, frame.depth_m, frame.K, frame.T_world_cam)
+                    if g is not None:
+                        grasps.append(g)
+                out.append(Instance(mask, str(d["class"]), 1.0, int(d["group_id"]), float(d["completeness"]),
+                                    bool(d["on_top"]), grasps))
+            return out
         if not self.use_segmentation:
             return []
         det = self.segmenter(image)

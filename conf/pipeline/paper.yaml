@@ -20,6 +20,7 @@ grasp:
   margin_m: 0.01              # opening = object width + margin, clipped to the stroke
   stroke_m: 0.085
   top_k: 3                    # grasp candidates tried per target
+  oracle_end_caps: true       # perception=oracle: add end-cap grasps of lying short cylinders (inference/oracle_grasps.py)
 motion:
   approach_m: 0.08            # pre-grasp above the grasp
   tip_clearance_m: 0.011
