@@ -83,6 +83,12 @@ def test_cell_implements_the_interfaces_and_home_leaves_the_view_clear(cell):
     assert sorted(g["group_id"] for g in gt) == cell.objects_in_tray() == [1, 2, 3]
     for g in gt:
         assert g["mask"].sum() == g["visible_px"] > 0 and 0 < g["completeness"] <= 1.0
+    cell.depth_noise = True  # the D435-like noise: NaN holes, errors of millimetres at 0.6 m
+    noisy = cell.camera.capture().depth_m
+    cell.depth_noise = False
+    valid = np.isfinite(noisy)
+    assert 0.0 < 1.0 - valid.mean() < 0.1
+    assert np.median(np.abs(noisy[valid] - frame.depth_m[valid])) < 0.005
     state = cell.robot.state()
     np.testing.assert_allclose(state.q, cell.layout.home, atol=1e-3)
     assert state.gripper_opening_m == pytest.approx(cell.gripper_params.stroke_m, abs=1e-3)
@@ -166,3 +172,13 @@ def test_bad_inputs_get_clear_errors(cell):
         load_layout({"bse": {}})
     with pytest.raises(IKError):
         cell.layout.kinematics().inverse(pose([2.0, 0.0, 0.0], top_down(0.0)))
+
+
+def test_a_drug_dropped_into_the_box_is_counted_there(cell):
+    cell.reset(4, n_drugs=2)
+    m, d = cell.model, cell.data
+    adr = m.joint("drug_2_free").qposadr[0]
+    d.qpos[adr : adr + 3] = np.asarray(cell.layout.box.centre_world) + [0.02, -0.03, 0.10]
+    cell.robot.wait(1.0)
+    assert cell.objects_in_box() == [2] and cell.objects_in_tray() == [1]
+    assert [g["group_id"] for g in cell.ground_truth()] == [1]
