@@ -76,7 +76,8 @@ def bench_fk(cell: SimCell, n: int) -> None:
 
 def bench_reach(cell: SimCell) -> None:
     """Top-down IK over the tray floor: 1 cm grid inside the walls (1.5 cm margin), 3 TCP heights, 13 yaws;
-    each reachable pose is also checked for robot contacts with the tray / table (MuJoCo, kinematic)."""
+    each reachable pose is also checked for robot contacts with the tray / table (MuJoCo, kinematic, jaws
+    fully open: 85 mm + fingers, so poses within ~5 cm of a wall touch it at the low heights); and the box."""
     layout, kin = cell.layout, cell.layout.kinematics()
     sx, sy = cell.params.tray_size_m
     xs = np.arange(-sx / 2 + 0.015, sx / 2 - 0.015 + 1e-9, 0.01)
@@ -103,6 +104,23 @@ def bench_reach(cell: SimCell) -> None:
             f"{reach}/{total} ({100 * reach / total:.1f} %), of those free of robot-tray/table contact {free} "
             f"({100 * free / max(reach, 1):.1f} %)"
         )
+    box = layout.box
+    bx = np.arange(-box.inner_size_m[0] / 2 + 0.03, box.inner_size_m[0] / 2 - 0.03 + 1e-9, 0.02)
+    total = reach = 0
+    for x in bx:
+        for y in bx:
+            for yaw in yaws:
+                p = box.T_world_box @ np.r_[x, y, layout.place_height_m, 1.0]
+                total += 1
+                try:
+                    ik_near(kin, layout.T_base_world @ pose(p[:3], top_down(yaw)), layout.home)
+                    reach += 1
+                except IKError:
+                    pass
+    print(
+        f"IK  box floor grid {len(bx)}x{len(bx)} x {len(yaws)} yaws at the release height "
+        f"{layout.place_height_m} m: reachable {reach}/{total}"
+    )
     d.qpos[:] = saved
     mujoco.mj_forward(m, d)
 
@@ -270,7 +288,9 @@ def main() -> None:
     ap.add_argument("--piles", type=int, default=3)
     ap.add_argument("--picks", type=int, default=3)
     ap.add_argument("--out", default="outputs/bench_sim_cell")
-    ap.add_argument("--reach", action=argparse.BooleanOptionalAction, default=True, help="IK grid (slowest part)")
+    ap.add_argument(
+        "--reach", action=argparse.BooleanOptionalAction, default=True, help="IK grid (slowest part)"
+    )
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
