@@ -173,7 +173,8 @@ class SimCell:
 
     def reset(self, seed: int, n_drugs: int = 10, classes: list[str] | None = None) -> None:
         """A new pile: pile ``seed`` of the cell's stream, ``n_drugs`` drugs of random classes, or exactly
-        ``classes`` (short names, one per drug; overrides ``n_drugs``). Arm at home, gripper open."""
+        ``classes`` (short names, one per drug; overrides ``n_drugs``). Arm at home, gripper open. A pile that
+        does not settle in ``settle.max_redraws`` draws raises ``sim_datagen.generate.SceneRejected``."""
         t0 = time.perf_counter()
         ids = None
         if classes is not None:
