@@ -12,7 +12,7 @@ pad_height_m: 0.02
 pad_thickness_m: 0.003
 finger_thickness_m: 0.01      # = sim_datagen grasps.finger_thickness_m
 finger_length_m: 0.08
-palm_size_m: [0.03, 0.11, 0.03]
+palm_size_m: [0.03, 0.05, 0.03]   # body; each finger's rack slides in it, reaching stroke/2 inward
 palm_mass_kg: 0.4
 finger_mass_kg: 0.05
 pad_friction: [1.0, 0.005, 0.0001]

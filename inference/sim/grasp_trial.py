@@ -9,7 +9,9 @@ Success: the target is held between both pads at the end of the hold and rose at
 Failure reasons (``TrialResult.reason``; success gives ""):
   "no 3-D grasp: ..."        the pixel grasp has no valid depth / is off the image / is too wide;
   "collision on approach: X" a gripper contact with X (a neighbour, the tray, or the target itself when a
-                             finger lands on it) above ``collision_force_n`` before the jaws close;
+                             finger lands on it) above ``collision_force_n`` before the finger tips are
+                             ``guarded_min_insertion_m`` below the seen surface (the descent is guarded: a
+                             contact deeper than that stops it, and the jaws close there);
   "empty grasp"              the closed pads touch nothing;
   "wrong object: X"          the pads hold X but not the target;
   "slipped"                  the target was touched after closing but is not held (or not lifted) at the end.
@@ -57,7 +59,10 @@ class TrialParams:
     fixed_insertion_m: float | None = (
         None  # None: tips as deep as the depth under the fingers allows (<= 30 mm)
     )
-    collision_force_n: float = 5.0
+    collision_force_n: float = 5.0  # a gripper contact above this on the approach stops the descent
+    guarded: bool = True  # ... and the jaws close there if the tips are guarded_min_insertion_m deep
+    guarded_min_insertion_m: float = 0.008  # (tips below the seen surface); else "collision on approach"
+    guarded_backoff_m: float = 0.001  # back off this much after the stop
     min_lift_m: float = 0.05
     check_every: int = 5  # contact checks every this many steps on the approach
 
@@ -87,6 +92,8 @@ class TrialResult:
     opening_m: float = 0.0  # jaw gap at the end
     grasp3d: Grasp3D | None = None
     max_drift_m: float = 0.0  # rebuilt scene drift after settling (all objects)
+    stopped_above_m: float = 0.0  # guarded descent: stopped this far above the planned grasp
+    approach_contact: str = ""  # ... at a contact with this
     sim_s: float = 0.0
     wall_s: float = 0.0
 
@@ -321,8 +328,18 @@ def run_trial(
 
     why = _move(model, data, io, T_start, g3.T_world_tcp, p.approach_speed_mps, approach_check, p.check_every)
     if why:
-        snap("collision")
-        return done(why)
+        # guarded descent: stop at the contact; close there if the tips are deep enough beside the target
+        reached = float(g3.surface_world[2]) - (io.tcp_pose()[2, 3] - gp.pad_height_m / 2)
+        if not p.guarded or reached < p.guarded_min_insertion_m:
+            snap("collision")
+            return done(why)
+        res.stopped_above_m = float(io.tcp_pose()[2, 3] - g3.position_world[2])
+        res.approach_contact = why.removeprefix("collision on approach: ")
+        T_stop = io.tcp_pose()
+        T_stop[:3, :3] = g3.T_world_tcp[:3, :3]
+        T_stop[2, 3] += p.guarded_backoff_m
+        io.set_tcp_target(T_stop)
+        mujoco.mj_step(model, data, 10)
     snap("at grasp")
     io.close()
     mujoco.mj_step(model, data, int(round(p.close_s / model.opt.timestep)))

@@ -11,6 +11,12 @@ grasps" (the global options -- dt 0.002, implicitfast, elliptic cone, impratio 1
   joints (tendon length = jaw gap), kp 1000, kv 20, forcerange +-40 N;
 - ``GripperIO.close()`` commands a gap far past contact, so the force limit (40 N) sets the grip.
 
+Geometry (``GripperParams``): a 30 x 50 x 30 mm body; per finger a 20 mm wide, 10 mm thick (3 mm pad +
+7 mm link), 80 mm long finger and a rack at body height that reaches ``stroke / 2`` inward, so at the body
+the gripper is never wider than its open fingers (a rigid 110 mm body hit tall neighbours of small
+targets in 8 of 963 oracle trials). Pad 20 x 20 mm at the finger tip; joint limits 0..stroke/2 per finger
+with stiff limit solref (the default lets the 40 N close push the fingers past each other).
+
 Frames (all right-handed):
 
 - gripper base frame ``<name>_base``: origin at the centre of the mounting face (top of the palm),
@@ -33,7 +39,9 @@ Mounting on the UR5 (helper B1, ``inference/sim/ur5.py``)::
     # (or read GripperParams.tcp_offset_m), and the TCP y axis is the jaw closing direction.
 
 The mounted gripper has no gravity compensation and no base actuators: the arm's controller carries it
-(base 0.40 kg + 2 x 0.05 kg fingers, centre of mass ~ 0.03 m along flange z).
+(body 0.40 kg + 2 x 0.065 kg fingers, centre of mass ~ 0.03 m along flange z). Bind it with
+``handle.bind(model, data)`` -> ``GripperIO`` (``command_opening``, ``close``, ``opening``, ``holds``,
+``tcp_pose``); ``GripperParams.jaw_geometry()`` is what ``inference.grasp_pose.grasp_to_world`` needs.
 """
 
 from __future__ import annotations
@@ -72,7 +80,7 @@ class GripperParams:
     pad_thickness_m: float = 0.003
     finger_thickness_m: float = 0.01  # pad + finger link along the closing direction (= labels' value)
     finger_length_m: float = 0.08  # palm underside -> finger tip
-    palm_size_m: tuple[float, float, float] = (0.03, 0.11, 0.03)  # x, y, z (z: mounting face -> underside)
+    palm_size_m: tuple[float, float, float] = (0.03, 0.05, 0.03)  # x, y, z (z: mounting face -> underside)
     palm_mass_kg: float = 0.4
     finger_mass_kg: float = 0.05
     pad_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
@@ -258,6 +266,17 @@ def add_gripper(
             pos=[0, sign * (p.pad_thickness_m + link_t / 2), fz],
             mass=p.finger_mass_kg,
             rgba=[0.55, 0.55, 0.6, 1],
+        )
+        # the finger's rack in the body, at palm height, reaching stroke/2 inward: the gripper is never
+        # wider at the palm than its open fingers (a 110 mm rigid body hit tall neighbours of small targets)
+        inner, outer = -p.stroke_m / 2, p.finger_thickness_m
+        f.add_geom(
+            name=f"{name}_finger_{side}_rack",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[p.palm_size_m[0] / 2 * 0.9, (outer - inner) / 2, pz / 2 * 0.9],
+            pos=[0, sign * (outer + inner) / 2, pz / 2],
+            mass=0.01,
+            rgba=[0.35, 0.35, 0.4, 1],
         )
         pad = f.add_geom(
             name=f"{name}_pad_{side}",
