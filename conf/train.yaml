@@ -1,7 +1,9 @@
 # python -m training model=yolo_easb   (lightning-hydra-template layout)
 # `data` is listed before `model` so a model config can pick its data default
 # (e.g. model=srcnn selects data=sr_pairs); `data=...` on the command line still wins.
+# `_self_` comes first so an experiment can set the top-level keys below (torch_threads, test, seed).
 defaults:
+  - _self_
   - data: synth_seg
   - model: yolo_easb
   - trainer: default
@@ -9,7 +11,6 @@ defaults:
   - callbacks: default
   - paths: default
   - experiment: null
-  - _self_
 
 task_name: train_${model_name}
 model_name: ${hydra:runtime.choices.model}

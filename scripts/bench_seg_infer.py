@@ -2,9 +2,12 @@
 
     python scripts/bench_seg_infer.py --model models/yolo_easb.onnx [--image data/synth/v1/scene_000000/rgb.png]
     python scripts/bench_seg_infer.py --fresh n          # untrained n-scale YOLO-EASB exported to a temp folder
+    python scripts/bench_seg_infer.py --fresh n --head anchor_free --input 320 320   # the seg_cpu export size
 
 Times ``inference.Segmenter.__call__`` end to end (letterbox + normalise, ONNX forward, NMS, mask assembly in
-original pixels) at the prediction thresholds (conf 0.25, IoU 0.45). Target: <= 60 ms for the n scale. Prints
+original pixels) at the prediction thresholds (conf 0.25, IoU 0.45). Target (issue 13): <= 25 ms per 640x480
+frame (``--target-ms``). An untrained ``--fresh`` export detects next to nothing, so its post-processing is
+near zero: time a trained model for the full figure. Prints
 mean / median / p95 per stage and the machine's load (``uptime``) before and after, since the figure is
 meaningless without it on a shared machine.
 """
@@ -34,15 +37,17 @@ def uptime() -> str:
         return "load average: " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
-def fresh_model(scale: str, spp: str, neck: str, out_dir: Path) -> Path:
-    """Export an untrained network at 480x640 (timing only: its detections are meaningless)."""
+def fresh_model(
+    scale: str, spp: str, neck: str, out_dir: Path, head: str = "anchor", input_hw=(480, 640)
+) -> Path:
+    """Export an untrained network at ``input_hw`` (timing only: its detections are meaningless)."""
     import torch
 
     from training.segmentation import SegmentationModule
 
     torch.manual_seed(0)
     module = SegmentationModule(
-        net={"scale": scale, "spp": spp, "neck": neck}, imgsz=640, export_size=(480, 640)
+        net={"scale": scale, "spp": spp, "neck": neck, "head": head}, imgsz=640, export_size=tuple(input_hw)
     )
     card = module.export_onnx(out_dir, f"fresh_{scale}")
     (out_dir / f"fresh_{scale}.json").write_text(json.dumps(card))
@@ -76,6 +81,9 @@ def main() -> None:
     ap.add_argument("--fresh", choices=["n", "s"], help="benchmark an untrained export of this scale instead")
     ap.add_argument("--spp", default="e_a_sppfcspc")
     ap.add_argument("--neck", default="bifpnc")
+    ap.add_argument("--head", default="anchor", choices=["anchor", "anchor_free"])
+    ap.add_argument("--input", type=int, nargs=2, default=[480, 640], metavar=("H", "W"), help="--fresh input")
+    ap.add_argument("--target-ms", type=float, default=25.0)
     ap.add_argument(
         "--image", help="RGB image to run on (default: the first synthetic scene, else a drawn one)"
     )
@@ -93,7 +101,7 @@ def main() -> None:
     tmp = None
     if args.fresh:
         tmp = tempfile.TemporaryDirectory()
-        model = fresh_model(args.fresh, args.spp, args.neck, Path(tmp.name))
+        model = fresh_model(args.fresh, args.spp, args.neck, Path(tmp.name), args.head, args.input)
     elif args.model:
         model = Path(args.model)
     else:
@@ -121,8 +129,8 @@ def main() -> None:
     for k, v in stages.items():
         print(f"  {k:<5}: {stats(v)}")
     print(f"  total: {stats(total)}   detections/image {np.mean(n_det):.1f}")
-    verdict = "met" if np.median(total) <= 60 else "NOT met"
-    print(f"target <= 60 ms (n scale, post included): {verdict} at median {np.median(total):.1f} ms")
+    verdict = "met" if np.median(total) <= args.target_ms else "NOT met"
+    print(f"target <= {args.target_ms:g} ms (post included): {verdict} at median {np.median(total):.1f} ms")
     if tmp:
         tmp.cleanup()
 

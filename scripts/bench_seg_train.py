@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from training.ema import ModelEMA  # noqa: E402
 from training.losses import YoloSegLoss  # noqa: E402
+from training.losses.yolo_af_seg_loss import AnchorFreeSegLoss  # noqa: E402
 from training.models.yolo_easb import YoloSeg  # noqa: E402
 
 VARIANTS = {
@@ -70,11 +71,14 @@ def batches_from_data(root: str, imgsz: int, bs: int, workers: int):
 def bench(variant: str, args) -> float:
     spp, neck = VARIANTS[variant]
     torch.manual_seed(0)
-    net = YoloSeg(nc=10, scale=args.scale, spp=spp, neck=neck).train()
+    net = YoloSeg(nc=10, scale=args.scale, spp=spp, neck=neck, head=args.head).train()
     if args.channels_last:
         net = net.to(memory_format=torch.channels_last)
     model = torch.compile(net) if args.compile else net
-    loss_fn = YoloSegLoss(net.anchors, net.strides, 10, 32, args.imgsz)
+    if args.head == "anchor":
+        loss_fn = YoloSegLoss(net.anchors, net.strides, 10, 32, args.imgsz)
+    else:
+        loss_fn = AnchorFreeSegLoss(net.strides, 10, 32)
     opt = torch.optim.SGD(net.parameters(), lr=1e-3, momentum=0.937, nesterov=True)
     ema = ModelEMA(net)
     g = torch.Generator().manual_seed(0)
@@ -87,8 +91,7 @@ def bench(variant: str, args) -> float:
     def step(images, targets, masks) -> None:
         if args.channels_last:
             images = images.contiguous(memory_format=torch.channels_last)
-        preds, proto = model(images)
-        loss, _ = loss_fn(preds, proto, targets, masks)
+        loss, _ = loss_fn(*model(images), targets, masks)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -110,7 +113,7 @@ def bench(variant: str, args) -> float:
     ips = args.batch * len(times) / sum(times)
     load = os.getloadavg()
     print(
-        f"{variant:<15} {args.scale}  {n_params:5.2f} M params  imgsz {args.imgsz}  batch {args.batch}  "
+        f"{variant:<15} {args.head:<11} {args.scale}  {n_params:5.2f} M params  imgsz {args.imgsz}  batch {args.batch}  "
         f"threads {torch.get_num_threads()} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}: {ips:6.2f} img/s  (median step {sorted(times)[len(times) // 2]:.3f} s; "
         f"load {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})",
         flush=True,
@@ -122,6 +125,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     p.add_argument("--scale", default="n")
+    p.add_argument("--head", default="anchor", choices=["anchor", "anchor_free"])
     p.add_argument("--imgsz", type=int, default=320)
     p.add_argument("--batch", type=int, default=8)
     p.add_argument("--threads", type=int, default=2)

@@ -248,3 +248,14 @@ def test_close_mosaic_reaches_persistent_workers(tiny_root):
     assert max_instances_per_image() > 3  # mosaic tiles 4 scenes of 3 drugs each
     assert dm.close_mosaic() and not dm.close_mosaic()
     assert max_instances_per_image() <= 3
+
+
+def test_experiments_set_top_level_keys_and_the_command_line_wins():
+    """conf/train.yaml lists ``_self_`` first, so an experiment's torch_threads / test reach the run."""
+    cfg = compose_cfg(["model=yolo_easb", "experiment=seg_protocol25"])
+    assert cfg.torch_threads == 1 and cfg.test is True and cfg.trainer.max_time == "00:00:25:00"
+    assert cfg.data.val_subset == 100 and cfg.trainer.check_val_every_n_epoch == 1
+    assert compose_cfg(["model=yolo_easb", "experiment=seg_recipe90"]).torch_threads == 2
+    assert compose_cfg(["model=yolo_easb", "experiment=seg_smoke"]).test is False
+    cli = compose_cfg(["model=yolo_easb", "experiment=seg_recipe45", "torch_threads=1", "model.net.head=anchor_free"])
+    assert cli.torch_threads == 1 and cli.model.net.head == "anchor_free"

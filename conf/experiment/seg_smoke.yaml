@@ -3,7 +3,7 @@
 defaults:
   - override /trainer: cpu
 
-torch_threads: 2
+torch_threads: 1          # tests share the machine
 test: false
 data:
   imgsz: 160
