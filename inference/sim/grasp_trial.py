@@ -23,6 +23,7 @@ first positive) and writes a PNG strip of the trial (start, at the grasp, closed
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
@@ -36,7 +37,14 @@ import yaml
 
 from datasets.errors import DataError
 from inference.grasp_pose import Grasp2D, Grasp3D, GraspPoseError, grasp_to_world
-from inference.sim.gripper import GripperHandle, GripperIO, GripperParams, add_gripper, load_gripper_params
+from inference.sim.gripper import (
+    DEFAULT_CONFIG,
+    GripperHandle,
+    GripperIO,
+    GripperParams,
+    add_gripper,
+    load_gripper_params,
+)
 from sim_datagen.catalog import DrugSpec, load_catalog
 from sim_datagen.cell import MJ_TO_CV, CellParams, Look, Placement, body_name, build_cell_spec
 
@@ -118,18 +126,38 @@ def _read_meta(scene_dir: Path) -> dict:
         raise DataError(f"{path}: not valid JSON ({e}); regenerate the scene") from e
 
 
-def _cell_params(root: Path) -> CellParams:
-    cfg_path = root / "datagen_config.yaml"
-    if not cfg_path.is_file():
+def _stamp(path: Path) -> tuple[str, int]:
+    """(path, mtime) as a cache key: an edited file is read again."""
+    return str(path), path.stat().st_mtime_ns if path.is_file() else -1
+
+
+@functools.lru_cache(maxsize=16)
+def _cell_params_cached(path: str, _mtime: int) -> CellParams:
+    if _mtime < 0:
         return CellParams()
-    sim = (yaml.safe_load(cfg_path.read_text()) or {}).get("sim", {}) or {}
+    sim = (yaml.safe_load(Path(path).read_text()) or {}).get("sim", {}) or {}
     keys = set(CellParams.__dataclass_fields__)
     return CellParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in sim.items() if k in keys})
 
 
+@functools.lru_cache(maxsize=16)
+def _catalog_cached(path: str, _mtime: int) -> dict[str, DrugSpec]:
+    return {s.short: s for s in load_catalog(path if _mtime >= 0 else None)}
+
+
+@functools.lru_cache(maxsize=4)
+def _gripper_cached(path: str, _mtime: int) -> GripperParams:
+    return load_gripper_params(path)
+
+
+def _cell_params(root: Path) -> CellParams:
+    """The data set's cell config (``datagen_config.yaml`` ``sim``; defaults without one). Cached."""
+    return _cell_params_cached(*_stamp(root / "datagen_config.yaml"))
+
+
 def _catalog(root: Path) -> dict[str, DrugSpec]:
-    path = root / "catalog.yaml"
-    return {s.short: s for s in load_catalog(path if path.is_file() else None)}
+    """The data set's own ``catalog.yaml`` (the default catalog without one). Cached."""
+    return _catalog_cached(*_stamp(root / "catalog.yaml"))
 
 
 def read_depth_m(scene_dir: Path) -> np.ndarray:
@@ -185,7 +213,7 @@ def rebuild_scene(
     mujoco.mju_mat2Quat(q, (T_cam[:3, :3] @ MJ_TO_CV).reshape(-1))
     look = Look(cam_pos=tuple(T_cam[:3, 3]), cam_quat=tuple(q))
     spec = build_cell_spec(placements, _cell_params(root), look)
-    gp = gripper_params or load_gripper_params()
+    gp = gripper_params or _gripper_cached(*_stamp(DEFAULT_CONFIG))
     top = max((pl.pos[2] + pl.spec.bounding_radius_m for pl in placements), default=0.0)
     handle = add_gripper(spec, params=gp, pos=(0.0, 0.0, top + 0.05 + gp.tcp_offset_m + gp.pad_height_m))
     model = spec.compile()

@@ -358,6 +358,7 @@ class GripperIO:
         self.finger_qadr = tuple(model.jnt_qposadr[_id(ids.mjOBJ_JOINT, j)] for j in handle.finger_joints)
         self.body_ids = {_id(ids.mjOBJ_BODY, b) for b in (handle.base_body, *handle.finger_bodies)}
         self.geom_ids = {g for g in range(model.ngeom) if model.geom_bodyid[g] in self.body_ids}
+        self._geom_arr = np.array(sorted(self.geom_ids))
         if handle.free:
             self.mount_qadr = np.array(
                 [model.jnt_qposadr[_id(ids.mjOBJ_JOINT, j)] for j in handle.mount_joints]
@@ -406,14 +407,15 @@ class GripperIO:
         """(gripper geom, other geom, normal force [N]) for every contact between the gripper and the rest."""
         m, d = self.model, self.data
         out = []
+        if d.ncon == 0:
+            return out
+        geom = np.asarray(d.contact.geom)[: d.ncon]  # (ncon, 2)
+        mine = np.isin(geom, self._geom_arr)
         f6 = np.zeros(6)
-        for i, c in enumerate(d.contact[: d.ncon]):
-            g1, g2 = int(c.geom1), int(c.geom2)
-            mine1, mine2 = g1 in self.geom_ids, g2 in self.geom_ids
-            if mine1 == mine2:
-                continue
-            mujoco.mj_contactForce(m, d, i, f6)
-            out.append((g1, g2, float(abs(f6[0]))) if mine1 else (g2, g1, float(abs(f6[0]))))
+        for i in np.flatnonzero(mine[:, 0] != mine[:, 1]):
+            mujoco.mj_contactForce(m, d, int(i), f6)
+            g1, g2 = int(geom[i, 0]), int(geom[i, 1])
+            out.append((g1, g2, float(abs(f6[0]))) if mine[i, 0] else (g2, g1, float(abs(f6[0]))))
         return out
 
     # --- pose ----------------------------------------------------------------------------------------
