@@ -124,7 +124,7 @@ def test_segmenter_names_a_missing_or_bad_model_card(tmp_path):
     with pytest.raises(DataError, match=r"model card .*x\.json not found; export the model"):
         Segmenter.from_card(tmp_path / "x.onnx")
     (tmp_path / "y.json").write_text("{not json")
-    with pytest.raises(DataError, match=r"y\.json is not valid JSON"):
+    with pytest.raises(DataError, match=r"y\.json: malformed JSON"):
         Segmenter.from_card(tmp_path / "y.json")
     (tmp_path / "z.json").write_text('{"classes": []}')
     with pytest.raises(DataError, match="'classes' must be the list of class names"):
