@@ -111,6 +111,7 @@ class TrialResult:
             out["grasp_position_world"] = [float(x) for x in self.grasp3d.position_world]
             out["grasp_yaw_rad"] = float(self.grasp3d.yaw_rad)
             out["grasp_opening_m"] = float(self.grasp3d.opening_m)
+            out["grasp_insertion_m"] = float(self.grasp3d.insertion_m)
         return out
 
 
