@@ -18,6 +18,9 @@ import numpy as np
 from evaluation.reliability.common import Row
 
 OPTIMISERS = ("ipso", "pso", "exact")
+# problem i uses MIX[i % 4]: half the problems on exact (what the episode loop plans with, conf/infer.yaml),
+# a quarter each on the paper's improved PSO and the standard PSO
+MIX = ("exact", "ipso", "exact", "pso")
 KINDS = ("uniform", "uniform", "uniform", "uniform", "zero", "tiny", "at_limit", "tight", "one_joint")
 RTOL = 1e-6  # dense sampling: max <= limit (1 + RTOL) (the exact check's own tolerance is 1e-9)
 
@@ -90,7 +93,7 @@ def run(n: int = 10_000, seed: int = 0, dense: int = 2001, progress: bool = True
     times = []
     t_all = time.perf_counter()
     for i in tqdm(range(n), desc="planner problems", disable=not progress, mininterval=2):
-        name = OPTIMISERS[i % len(OPTIMISERS)]
+        name = MIX[i % len(MIX)]
         kind = KINDS[rng.integers(len(KINDS))]
         q, limits = random_problem(rng, kind)
         planner = Planner(optimisers[name], limits, kin, seed=i, max_duration=60.0)
@@ -128,7 +131,7 @@ def run(n: int = 10_000, seed: int = 0, dense: int = 2001, progress: bool = True
     row.seconds = time.perf_counter() - t_all
     t = np.asarray(times) * 1e3
     row.notes.append(
-        f"{n} problems ({', '.join(OPTIMISERS)} in turn; TCP cap on in about half): {row.accepted} planned and "
+        f"{n} problems (optimisers in turn {'/'.join(MIX)}; TCP cap on in about half): {row.accepted} planned and "
         f"passed the exact check and {dense}-point dense sampling, {row.clear_errors} PlanningError; plan() time "
         f"per problem median {np.median(t):.1f} ms, mean {t.mean():.1f} ms, p99 {np.percentile(t, 99):.1f} ms "
         f"(whole part incl. checks {1e3 * row.seconds / n:.1f} ms per problem)"

@@ -280,6 +280,7 @@ def scenes(work: Path) -> list[Row]:
         "meta.json": Row("1 readers: meta.json"),
     }
     rows["rgb_lr.png"] = rows["rgb.png"]
+    grasp_row = Row("1 readers: depth/images/meta.json via helper A's grasp_data")  # A's file: reported, not fixed
 
     def signature(d: Path) -> tuple:
         s = load_scene(root, index(d))
@@ -295,7 +296,8 @@ def scenes(work: Path) -> list[Row]:
                 continue
             names = (case.scene.name,)
             out = classify(make(case), names)
-            tally(rows[case.file], f"{label} {case.name}", out, case.expected(expect_key))
+            target = grasp_row if key == "grasp" else rows[case.file]
+            tally(target, f"{label} {case.name}", out, case.expected(expect_key))
     # the SR pairs reader is a batch over a split file: bad scenes must be skipped by name, good ones loaded
     split_root = work / "sr_split"
     (split_root / "splits").mkdir(parents=True)
@@ -322,14 +324,15 @@ def scenes(work: Path) -> list[Row]:
     lost = [d.name for d in good_copies if signature(d) != ref[d.name]]
     after = fingerprint(root)
     case_s = time.perf_counter() - t1
-    out_rows = [rows["depth.png"], rows["rgb.png"], rows["meta.json"]]
+    out_rows = [rows["depth.png"], rows["rgb.png"], rows["meta.json"]] + ([grasp_row] if grasp_reader else [])
     for r in out_rows:
         if lost:
             r.lost_or_modified += len(lost)
             r.failures.append(f"{r.part}: good scenes {lost} read differently after the bad cases")
         _check_disk(r, before, after)
-        r.seconds = (gen_s + case_s) / 3
-        r.notes.append("readers: " + ", ".join(v[0] for v in readers.values()) + (
+        r.seconds = (gen_s + case_s) / len(out_rows)
+        names = [v[0] for k, v in readers.items() if (k == "grasp") == (r is grasp_row)]
+        r.notes.append("readers: " + ", ".join(names) + (
             ", datasets.sr_data.load_scene_pairs (images)" if r is rows["rgb.png"] else ""))
         if grasp_reader is None:
             r.notes.append("helper A's datasets/grasp_data.py is not committed yet: its readers were not run")

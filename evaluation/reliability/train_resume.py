@@ -24,8 +24,8 @@ import numpy as np
 from evaluation.reliability.common import Row
 
 ROOT = Path(__file__).resolve().parents[2]
-METRICS = ("val/mask_map50", "val/box_map50", "val/loss")
-ABS_TOL = {"val/mask_map50": 0.02, "val/box_map50": 0.02, "val/loss": 0.05}
+METRICS = ("train/loss_epoch", "val/mask_map50", "val/box_map50")
+ABS_TOL = {"train/loss_epoch": 0.01, "val/mask_map50": 0.02, "val/box_map50": 0.02}
 
 
 def _cmd(data_root: Path, run_dir: Path, epochs: int, seed: int, extra=()) -> list[str]:
@@ -70,10 +70,6 @@ def _ckpt(path: Path) -> dict:
     import torch
 
     return torch.load(path, map_location="cpu", weights_only=False)
-
-
-def ckpt_step(path: Path) -> int:
-    return int(_ckpt(path)["global_step"])
 
 
 def run(work: Path, data_root: Path, epochs: int = 3, seed: int = 0, progress: bool = True) -> Row:
@@ -123,8 +119,12 @@ def run(work: Path, data_root: Path, epochs: int = 3, seed: int = 0, progress: b
         row.failures.append(f"run B was not killed mid-epoch (finished first or no last.ckpt); see {work}")
         row.seconds = time.perf_counter() - t0
         return row
-    saved_step = ckpt_step(last)
+    ck = _ckpt(last)
     rows_before = read_metrics(B)
+    # the logged step of the checkpoint: the last row of its epoch (global_step counts optimizer steps, which
+    # gradient accumulation makes fewer than the logged batch steps)
+    saved_step = max((int(float(r["step"])) for r in rows_before if r.get("epoch") not in (None, "")
+                      and int(float(r["epoch"])) == int(ck["epoch"])), default=-1)  # fmt: skip
     rrd_before = sorted(p.name for p in B.glob("*.rrd"))
     rrd_size = {p.name: p.stat().st_size for p in B.glob("*.rrd")}
     rc = _run(_cmd(data_root, B, epochs, seed, [f"ckpt_path={last}"]), work / "B_resumed.log")
@@ -146,7 +146,7 @@ def run(work: Path, data_root: Path, epochs: int = 3, seed: int = 0, progress: b
             band = max(2 * abs(c[k] - a[k]), ABS_TOL[k])
             within[k] = (abs(b[k] - a[k]), band, abs(b[k] - a[k]) <= band)
     checks = {
-        "resume starts from the saved step": resumed_from >= saved_step > 0,
+        "resume starts from the saved step": saved_step > 0 and saved_step <= resumed_from <= saved_step + 1,
         "ends at the uninterrupted run's step": end_b == end_a,
         "metrics within noise": bool(within) and all(v[2] for v in within.values()),
         "metrics.csv rows of the killed run kept, new rows appended": kept,
@@ -161,7 +161,8 @@ def run(work: Path, data_root: Path, epochs: int = 3, seed: int = 0, progress: b
     row.accepted = int(all(checks.values()))
     row.seconds = time.perf_counter() - t0
     row.notes.append(
-        f"killed at {frac:.0%} of epoch {epochs} (last.ckpt at step {saved_step}); resumed run logged from step "
+        f"killed at {frac:.0%} of epoch {epochs} (last.ckpt: epoch {int(ck['epoch']) + 1}, logged step {saved_step}, "
+        f"optimizer step {int(ck['global_step'])}); resumed run logged from step "
         f"{resumed_from}, ended at step {end_b} (uninterrupted: {end_a}); metrics.csv {len(rows_before)} rows before "
         f"the resume, {len(rows_after)} after; rerun files before {rrd_before}, after "
         f"{sorted(p.name for p in B.glob('*.rrd'))}"
