@@ -261,7 +261,20 @@ class EpisodeRunner:
         a.timings_ms["execute_wall"] = (time.perf_counter() - t_exec) * 1e3
 
     def _retreat(self, a, rec, plan) -> None:
-        if not self._run(a, rec, "retreat", plan.retreat):
+        """Straight up to the capture pose, re-planned from where the arm is now (a released drug may have
+        nudged it off the planned place pose)."""
+        q = self.robot.state().q
+        traj = plan.retreat
+        if np.abs(q - plan.waypoints["retreat"][0]).max() > 1e-3:
+            try:
+                T_now = self.motion.kin.forward(q)
+                wp = self.motion._line(T_now, plan.poses_base["retreat"], q)
+                traj, _ = self.motion.plan(wp, "retreat")
+            except (IKError, PlanningError) as err:
+                rec.event(f"retreat re-plan failed: {err}")
+                self._recover(rec)
+                return
+        if not self._run(a, rec, "retreat", traj):
             self._recover(rec)
 
     def _return_to_tray(self, a, rec) -> None:

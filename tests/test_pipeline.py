@@ -70,3 +70,29 @@ def test_unknown_stage_values_are_rejected():
         build_pipeline(load_config(["pipeline.stages.sr.where=middle"]), cell, cell.layout)
     with pytest.raises(ValueError, match="selection.method"):
         build_pipeline(load_config(["pipeline.selection.method=best"]), cell, cell.layout)
+
+
+def test_end_cap_grasp_of_a_lying_cylinder():
+    """A VE (30 x 55 mm) lying along x: the jaws fit its length; a wall beside one end blocks the grasp."""
+    from fake_cell import CAM_Z, T_WORLD_CAM, K
+
+    from inference.oracle_grasps import end_cap_grasp
+    from sim_datagen.catalog import load_catalog
+
+    ve = {s.short: s for s in load_catalog()}["VE"]
+    quat = [np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]  # cylinder axis (body z) turned onto world x
+    pose = {"position_m": [0.0, 0.0, 0.015], "quat_wxyz": quat}
+    depth = np.full((480, 640), CAM_Z, np.float32)
+    z_top = CAM_Z - 0.03
+    mask = np.zeros((480, 640), bool)
+    half_u, half_v = int(0.0275 * 615 / z_top), int(0.015 * 615 / z_top)
+    mask[240 - half_v : 240 + half_v, 320 - half_u : 320 + half_u] = True
+    depth[mask] = z_top
+    g = end_cap_grasp(ve, pose, mask, depth, K, T_WORLD_CAM)
+    assert g["mode"] == "end_cap" and g["collision_free"] and abs(g["width_m"] - 0.055) < 1e-9
+    assert min(g["angle_rad"], np.pi - g["angle_rad"]) < 1e-6  # jaws close along the image u axis
+    blocked = depth.copy()
+    blocked[:, 320 + half_u + 3 :] = CAM_Z - 0.04  # a 40 mm wall right beside the end cap
+    assert not end_cap_grasp(ve, pose, mask, blocked, K, T_WORLD_CAM)["collision_free"]
+    upright = {"position_m": [0.0, 0.0, 0.0275], "quat_wxyz": [1.0, 0.0, 0.0, 0.0]}
+    assert end_cap_grasp(ve, upright, mask, depth, K, T_WORLD_CAM) is None

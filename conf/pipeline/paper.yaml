@@ -17,7 +17,7 @@ selection:
   face_tolerance: 0.15
   min_area_px: 30
 grasp:
-  margin_m: 0.01              # opening = object width + margin, clipped to the stroke
+  margin_m: 0.006             # opening = object width + margin (the labels' footprint test: 2 x 2.5 mm clearance)
   stroke_m: 0.085
   top_k: 3                    # grasp candidates tried per target
   oracle_end_caps: true       # perception=oracle: add end-cap grasps of lying short cylinders (inference/oracle_grasps.py)
