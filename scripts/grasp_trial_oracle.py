@@ -8,6 +8,8 @@ fingers can go beside the target in the scene's depth image (``inference.grasp_p
 centre-most first among equals) -- the selection a real cell can make, no simulator state used.
 
     python scripts/grasp_trial_oracle.py data=data/synth/v2 split=test n_scenes=300 pick=depth out=outputs/grasp_oracle
+
+Any ``TrialParams`` field may be set too (ablations), e.g. ``guarded=false fixed_insertion_m=0.015``.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from inference.grasp_pose import Grasp2D, rank_by_jaw_depth
-from inference.sim.grasp_trial import first_positive, read_depth_m, run_trials, target_mask
+from inference.sim.grasp_trial import TrialParams, first_positive, read_depth_m, run_trials, target_mask
 from inference.sim.gripper import load_gripper_params
 
 
@@ -60,6 +62,16 @@ def main(argv: list[str]) -> int:
     if pick not in ("centre", "depth"):
         raise SystemExit(f"pick={pick!r}: use pick=centre or pick=depth")
     out = Path(args.get("out", "outputs/grasp_oracle"))
+    fields = TrialParams.__dataclass_fields__
+    unknown = set(args) - {"data", "split", "n_scenes", "pick", "out"} - set(fields)
+    if unknown:
+        raise SystemExit(f"unknown key(s) {sorted(unknown)}; TrialParams fields: {sorted(fields)}")
+    kw, defaults = {}, TrialParams()
+    for k in set(args) & set(fields):
+        v, d = args[k], getattr(defaults, k)
+        kind = float if d is None else type(d)
+        kw[k] = None if v == "null" else (v.lower() == "true") if kind is bool else kind(v)
+    params = TrialParams(**kw)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "trials.jsonl"
     ids, items, no_positive = _items(root, split, n_scenes, pick)
@@ -75,7 +87,7 @@ def main(argv: list[str]) -> int:
     )
     with open(log, "a") as fh:
         for i in range(0, len(todo), 50):
-            for r in run_trials(todo[i : i + 50], workers=1, progress=True):
+            for r in run_trials(todo[i : i + 50], workers=1, progress=True, params=params):
                 d = r.to_dict()
                 fh.write(json.dumps(d) + "\n")
                 done[(Path(d["scene_dir"]).name, d["group_id"])] = d
