@@ -163,7 +163,9 @@ class EpisodeRecorder:
         qx = samples.get("q")
         if qx is not None and len(qx):
             qx = np.asarray(qx, float)
+            # the robot logs absolute (sim clock) times; relative ones start at the motion's start
             tx = np.asarray(samples.get("t", np.linspace(0, traj.duration, len(qx))), float)
+            tx = tx - t0 if len(tx) and tx[0] >= t0 - 1e-6 else tx
             step = max(1, int(len(qx) / max(1, traj.duration * self.rate)))
             for t, qi in zip(tx[::step], qx[::step]):
                 self.rec.set_time("sim_time", duration=t0 + float(t))
@@ -180,7 +182,9 @@ class EpisodeRecorder:
     def close(self) -> None:
         if self.strip_path is not None and self.strip:
             h, w = max(s.shape[0] for s in self.strip), max(s.shape[1] for s in self.strip)
-            tiles = [np.pad(s, ((0, h - s.shape[0] + 4), (0, w - s.shape[1] + 4), (0, 0))) for s in self.strip]
+            tiles = [
+                np.pad(s, ((0, h - s.shape[0] + 4), (0, w - s.shape[1] + 4), (0, 0))) for s in self.strip
+            ]
             tiles += [np.zeros_like(tiles[0])] * (-len(tiles) % 5 if len(tiles) > 5 else 0)
             rows = [np.concatenate(tiles[i : i + 5], axis=1) for i in range(0, len(tiles), 5)]
             self.strip_path.parent.mkdir(parents=True, exist_ok=True)
