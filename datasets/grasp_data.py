@@ -300,11 +300,22 @@ class GraspDataModule(L.LightningDataModule):
         summ.kept = len(items)
         return items, summ
 
+    # Loaded splits shared by the data modules of one process when a caller that trains many runs on the same data
+    # (the Table 3 study) turns it on; keyed by root, split, form, depth and the scene limit.
+    keep_loaded: bool = False
+    _loaded: dict = {}
+
     def setup(self, stage: str | None = None) -> None:
         if self.items:
             return
         for split in SPLITS:
-            self.items[split], self.summaries[split] = self.load_split(split)
+            key = (str(self.root), split, self.form, self.depth, self._limit(split))
+            if GraspDataModule.keep_loaded and key in GraspDataModule._loaded:
+                self.items[split], self.summaries[split] = GraspDataModule._loaded[key]
+            else:
+                self.items[split], self.summaries[split] = self.load_split(split)
+                if GraspDataModule.keep_loaded:
+                    GraspDataModule._loaded[key] = (self.items[split], self.summaries[split])
             log.info(self.summaries[split].line())
             print(self.summaries[split].line())
         if not self.items["train"]:

@@ -42,6 +42,7 @@ def build_grasp_augment(cfg: GraspAugConfig | dict | None = None, fill: int = 0)
             A.Affine(
                 rotate=(-c.rotate_deg, c.rotate_deg),
                 scale=tuple(c.scale),
+                keep_ratio=True,  # isotropic: an anisotropic scale would shear the grasp off the perpendicular
                 border_mode=cv2.BORDER_CONSTANT,
                 fill=fill,
                 fill_mask=0,

@@ -50,11 +50,15 @@ class GraspModule(ExportableModule):
         self, net: DictConfig | dict, loss: DictConfig | dict | None = None, optim: DictConfig | dict | None = None,
         decode: DictConfig | dict | None = None, size: int = 320, depth: bool = False, form: str = "crop",
         fill: int = 0, export_name: str = "iaffga", log_samples: int = 4, monitor: str = "val/rect_acc",
-        monitor_mode: str = "max",
+        monitor_mode: str = "max", recipe_net: DictConfig | dict | None = None,
     ):  # fmt: skip
         super().__init__()
+        net = _plain(net)
+        # a recipe's per-architecture net settings (experiment=grasp_cpu: the light AFFGA-Net), keyed by class name
+        arch = str(net.get("_target_", "")).rsplit(".", 1)[-1]
+        net |= dict(_plain(recipe_net).get(arch, {}))
         self.save_hyperparameters(
-            {"net": _plain(net), "loss": _plain(loss), "optim": _plain(optim), "decode": _plain(decode),
+            {"net": net, "loss": _plain(loss), "optim": _plain(optim), "decode": _plain(decode),
              "size": int(size), "depth": bool(depth), "form": str(form), "fill": int(fill),
              "export_name": str(export_name), "log_samples": int(log_samples), "monitor": str(monitor),
              "monitor_mode": str(monitor_mode)}

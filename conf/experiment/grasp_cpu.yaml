@@ -13,10 +13,13 @@ data:
   num_workers: 1
   limit_scenes: {val: 150}   # validation on 150 of the 600 val scenes keeps each pass ~1 min
 model:
-  net:
-    depth: 18
-    backbone_width: 0.25
-    width: 0.125
+  recipe_net:              # per architecture (class name), merged into model.net
+    AFFGANet:              # the CPU default: ResNet-18 at 1/4 width, HASP/decoder at 1/8 width (fps target)
+      depth: 18
+      backbone_width: 0.25
+      width: 0.125
+    GRConvNet:             # channels 8 (published: 32): at 320x320 the 32-channel net is ~18 GMAC (0.4 fps in
+      channels: 8          # onnxruntime here); 8 channels is ~1 GMAC, the compute class of the CPU IAFFGA-Net
 trainer:
   max_epochs: 500
   max_time: "00:01:10:00"  # + data set-up (~1.5 min) and the final test pass (~3 min): < 90 min

@@ -42,3 +42,4 @@ model:
   log_samples: 4
   monitor: val/rect_acc
   monitor_mode: max
+  recipe_net: {}           # per-architecture net settings of a recipe (see experiment=grasp_cpu)

@@ -17,11 +17,14 @@ study:                      # Table 3 rows; runs cached under <report_dir>/runs/
   models: [iaffga, affga, grconvnet]
   seeds: [0, 1]
   # one budget for every row: a fixed number of optimizer steps (the same samples seen), not wall clock, so
-  # a slower network or a busier machine does not get fewer updates
-  budget: [experiment=grasp_cpu, trainer.max_time=null, ++trainer.max_steps=900, trainer.val_check_interval=300]
-  limit_scenes: null
+  # a slower network or a busier machine does not get fewer updates. 150 steps x batch 8 = 1200 crops drawn from
+  # the first 400 training scenes: what 2 cores shared by six jobs allowed beside the main 70-min run (README);
+  # validated once, at the end, on 50 val scenes.
+  budget: [experiment=grasp_cpu, trainer.max_time=null, ++trainer.max_steps=150, trainer.val_check_interval=150,
+           "data.limit_scenes={train: 400, val: 50, test: 100}"]
+  limit_scenes: 100         # test scenes scored per run (first 100 of the split)
   timing_targets: 20
-  physical_targets: 150     # seeded subset of the positive test targets trialled per run (0 = none)
+  physical_targets: 50      # seeded subset of the positive test targets trialled per run (0 = none)
 speed_configs:              # untrained networks timed in onnxruntime (decode included)
   affga_resnet101_paper: {_target_: training.models.affga.AFFGANet, depth: 101, backbone_width: 1.0, width: 1.0}
   affga_resnet18_full_width: {_target_: training.models.affga.AFFGANet, depth: 18, backbone_width: 1.0, width: 1.0}

@@ -43,8 +43,10 @@ def score_run(cfg: DictConfig, ckpt: Path, run_dir: Path, root: Path) -> dict:
 
 
 def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
+    from datasets.grasp_data import GraspDataModule
     from evaluation.reports.seg_ablation import best_checkpoint, train_run
 
+    GraspDataModule.keep_loaded = True  # every run trains on the same scenes: load them once
     st = cfg.report.study
     budget = [str(b) for b in st.budget]
     runs: dict[str, list[dict]] = {}
