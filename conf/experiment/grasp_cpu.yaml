@@ -11,7 +11,7 @@ data:
   root: ${paths.data_dir}/synth/v2
   batch_size: 8
   num_workers: 1
-  limit_scenes: {val: 150}   # validation on 150 of the 600 val scenes keeps each pass ~1 min
+  limit_scenes: {train: null, val: 150, test: null}   # 150 of the 600 val scenes: each validation ~1 min
 model:
   recipe_net:              # per architecture (class name), merged into model.net
     AFFGANet:              # the CPU default: ResNet-18 at 1/4 width, HASP/decoder at 1/8 width (fps target)
