@@ -4,10 +4,11 @@ assembly on numpy/OpenCV, grasp selection by mask completeness, 3-D grasp poses,
 executor. Never imports ``training``: it runs from exported artifacts only.
 """
 
-__all__ = ["EpisodeRunner", "GraspSelector", "Pipeline", "Planner", "Segmenter", "SuperResolver"]
+__all__ = ["EpisodeRunner", "GraspDetector", "GraspSelector", "Pipeline", "Planner", "Segmenter", "SuperResolver"]
 
 _NOUNS = {
     "EpisodeRunner": "inference.episode",
+    "GraspDetector": "inference.grasp_detector",
     "GraspSelector": "inference.selection",
     "Pipeline": "inference.pipeline",
     "Planner": "inference.planner.planner",
