@@ -5,6 +5,7 @@ The catalog lives in config (``conf/sim/catalog.yaml``); the order of its entrie
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -70,7 +71,7 @@ def _parse(entry: dict, where: str) -> DrugSpec:
     if shape not in SHAPES:
         raise ConfigError(f"{where}.shape: {shape!r} is not one of {SHAPES}")
     size = tuple(float(v) for v in entry["size_mm"])
-    if len(size) != (3 if shape == "box" else 2) or min(size) <= 0:
+    if len(size) != (3 if shape == "box" else 2) or not all(math.isfinite(v) and v > 0 for v in size):
         raise ConfigError(
             f"{where}.size_mm: {list(size)} must be 3 positive numbers for a box, 2 (diameter, height) for a cylinder"
         )
@@ -79,8 +80,8 @@ def _parse(entry: dict, where: str) -> DrugSpec:
         raise ConfigError(
             f"{where}.size_mm: narrower graspable side {narrow} mm does not fit the 85 mm stroke"
         )
-    if float(entry["mass_kg"]) <= 0:
-        raise ConfigError(f"{where}.mass_kg must be > 0")
+    if not (math.isfinite(float(entry["mass_kg"])) and float(entry["mass_kg"]) > 0):
+        raise ConfigError(f"{where}.mass_kg must be a finite number > 0")
     colours = {
         k: tuple(int(c) for c in entry[k])
         for k in ("body", "accent", "text", "cap")
@@ -103,12 +104,26 @@ def load_catalog(path: str | Path | None = None) -> list[DrugSpec]:
     path = Path(path) if path is not None else DEFAULT_CATALOG
     if not path.is_file():
         raise ConfigError(f"sim.catalog: catalog file {path} not found; point sim.catalog at a catalog.yaml")
-    with open(path) as fh:
-        doc = yaml.safe_load(fh) or {}
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = yaml.safe_load(fh) or {}
+    except (yaml.YAMLError, RecursionError, UnicodeDecodeError, OSError) as err:
+        first = str(err).strip().splitlines()[0][:160] if str(err).strip() else type(err).__name__
+        raise ConfigError(f"{path}: not a readable catalog YAML ({type(err).__name__}: {first})") from None
     entries = doc.get("drugs") if isinstance(doc, dict) else None
-    if not entries:
+    if not entries or not isinstance(entries, list):
         raise ConfigError(f"{path}: expected a top-level 'drugs:' list of drug classes")
-    specs = [_parse(e, f"{path}: drugs[{i}]") for i, e in enumerate(entries)]
+    specs = []
+    for i, e in enumerate(entries):
+        where = f"{path}: drugs[{i}]"
+        if not isinstance(e, dict):
+            raise ConfigError(f"{where}: each drug must be a mapping (short, name, shape, size_mm, mass_kg, ...)")
+        try:
+            specs.append(_parse(e, where))
+        except (TypeError, ValueError, OverflowError) as err:
+            if isinstance(err, ConfigError):
+                raise
+            raise ConfigError(f"{where}: a value has the wrong type ({err}); sizes, mass and colours are numbers") from None
     shorts = [s.short for s in specs]
     if len(set(shorts)) != len(shorts):
         raise ConfigError(f"{path}: duplicate short names in {shorts}")

@@ -197,6 +197,17 @@ def test_depth_and_meta_readers(tmp_path):
         read_meta(tmp_path / "meta.json")
 
 
+def test_bad_catalog_yaml_is_one_config_error(tmp_path):
+    from sim_datagen.catalog import load_catalog
+
+    for name, text in [("tab", "drugs:\n\t- {short: A}\n"), ("tag", "drugs: !!python/object/apply:os.system ['true']\n"),
+                       ("nan", "drugs:\n- {short: A, name: A, shape: cylinder, size_mm: [.nan, 50], mass_kg: 0.1}\n"),
+                       ("type", "drugs:\n- {short: A, name: A, shape: cylinder, size_mm: 35, mass_kg: 0.1}\n")]:  # fmt: skip
+        (tmp_path / f"{name}.yaml").write_text(text)
+        with pytest.raises(ConfigError, match=rf"{name}\.yaml"):
+            load_catalog(tmp_path / f"{name}.yaml")
+
+
 # --- resumed runs keep their logs ------------------------------------------------------------------------
 def test_resumed_csv_logger_appends_and_rerun_file_is_not_overwritten(tmp_path):
     from training.loggers import ResumableCSVLogger, free_path

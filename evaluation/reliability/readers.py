@@ -346,3 +346,83 @@ def load_scene_pairs_good(good: list[Path], load_scene_pairs, work: Path):
         (d / g.name).symlink_to(g)
     (d / "splits" / "train.txt").write_text("\n".join(g.name for g in good))
     return load_scene_pairs(d, "train", 2)[0]
+
+
+def catalog(work: Path) -> Row:
+    """sim_datagen.catalog.load_catalog (``sim.catalog``, the data set's catalog.yaml) on generated bad catalogs."""
+    import yaml
+
+    from sim_datagen.catalog import DEFAULT_CATALOG, load_catalog
+
+    row = Row("1 readers: catalog.yaml")
+    t0 = time.perf_counter()
+    folder = work / "catalog"
+    folder.mkdir(parents=True)
+    good = yaml.safe_load(DEFAULT_CATALOG.read_text())
+    text = yaml.safe_dump(good, sort_keys=False)
+    cases: list[tuple[str, Path, str]] = []
+
+    def write(name: str, content, expect: str = "reject") -> None:
+        p = folder / f"{name}.yaml"
+        if isinstance(content, bytes):
+            p.write_bytes(content)
+        elif isinstance(content, str):
+            p.write_text(content)
+        else:
+            p.write_text(yaml.safe_dump(content, sort_keys=False))
+        cases.append((name, p, expect))
+
+    def drug(**kw) -> dict:
+        d = json.loads(json.dumps(good))
+        d["drugs"][0].update(kw)
+        return d
+
+    write("empty", "")
+    write("truncated", text[: len(text) // 3])
+    write("tab_indented", "drugs:\n\t- {short: A}\n")
+    write("nested_bomb", "[" * 50_000 + "]" * 50_000)
+    write("utf16", text.encode("utf-16"))
+    write("bom", b"\xef\xbb\xbf" + text.encode(), "any")
+    write("binary_garbage", np.random.default_rng(2).bytes(3000))
+    write("python_object_tag", "drugs: !!python/object/apply:os.system ['echo pwned']\n")
+    write("top_level_list", [1, 2])
+    write("drugs_missing", {"classes": good["drugs"]})
+    write("drugs_empty", {"drugs": []})
+    write("drugs_mapping", {"drugs": {"Yun": good["drugs"][0]}})
+    write("entry_string", {"drugs": ["Yun"]})
+    write("entry_number", {"drugs": [7]})
+    write("short_missing", {"drugs": [{k: v for k, v in good["drugs"][0].items() if k != "short"}]})
+    write("shape_unknown", drug(shape="sphere"))
+    write("size_strings", drug(size_mm=["a", "b"]))
+    write("size_number", drug(size_mm=35))
+    write("size_three_for_cylinder", drug(size_mm=[35, 75, 10]))
+    write("size_negative", drug(size_mm=[-35, 75]))
+    write("size_nan", drug(size_mm=[float("nan"), 75]))
+    write("size_inf", drug(size_mm=[float("inf"), 75]))
+    write("too_wide_for_the_stroke", drug(size_mm=[200, 75]))
+    write("mass_zero", drug(mass_kg=0))
+    write("mass_string", drug(mass_kg="heavy"))
+    write("mass_nan", drug(mass_kg=float("nan")))
+    write("mass_null", drug(mass_kg=None))
+    write("colour_name", drug(body="red"))
+    write("colour_nested", drug(body=[[1, 2, 3]]))
+    write("duplicate_short", {"drugs": [good["drugs"][0], good["drugs"][0]]})
+    write("extra_key", drug(barcode="6901234567890"), "accept")
+    write("one_drug_only", {"drugs": good["drugs"][:1]}, "accept")
+    (folder / "folder.yaml").mkdir()
+    cases.append(("folder_named_yaml", folder / "folder.yaml", "reject"))
+    cases.append(("missing", folder / "missing.yaml", "reject"))
+    before = fingerprint(folder)
+    for name, p, expect in cases:
+        tally(row, name, classify(lambda p=p: load_catalog(p), [p.name]), expect)
+    try:
+        ok = len(load_catalog(DEFAULT_CATALOG)) == len(good["drugs"])
+    except Exception:  # noqa: BLE001
+        ok = False
+    if not ok:
+        row.lost_or_modified += 1
+        row.failures.append("catalog: the default catalog no longer loads after the bad cases")
+    _check_disk(row, before, fingerprint(folder))
+    row.seconds = time.perf_counter() - t0
+    row.notes.append("reader: sim_datagen.catalog.load_catalog")
+    return row

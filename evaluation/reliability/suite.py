@@ -30,6 +30,7 @@ def part1(work: Path, args: dict) -> list[Row]:
     rows.append(fuzz.run_fuzz(int(args["fuzz_examples"]), seed=int(args["seed"])))
     rows += list(readers.models(work / "models"))
     rows += readers.scenes(work / "scenes")
+    rows.append(readers.catalog(work / "catalog"))
     if _tracked("datasets/cornell.py"):
         rows.append(readers.cornell(work / "cornell"))
     else:
