@@ -1,0 +1,110 @@
+"""fast_dev_run of IAFFGA / AFFGA / GR-ConvNet through the Hydra config, ONNX export parity, the detector."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import open_dict
+
+from tests.grasp_scenes import make_grasp_scenes
+from training.train import train
+
+CONF = str(Path(__file__).resolve().parents[1] / "conf")
+TINY = ["model.recipe_net.AFFGANet.backbone_width=0.125", "model.recipe_net.AFFGANet.width=0.0625",
+        "model.recipe_net.GRConvNet.channels=4"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    return make_grasp_scenes(tmp_path_factory.mktemp("grasp_train") / "set", n=5)
+
+
+def _cfg(model, root, out, extra=()):
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose(
+            config_name="train",
+            overrides=[f"model={model}", "experiment=grasp_cpu", f"data.root={root}", "data.size=64", "data.batch_size=2",
+                       "data.num_workers=0", "trainer.max_time=null", *TINY, *extra],
+        )  # fmt: skip
+    with open_dict(cfg):
+        cfg.paths.root_dir = str(out)
+        cfg.paths.output_dir = str(out)
+        cfg.task_name = f"test_{model}"
+        cfg.model_name = model
+    return cfg
+
+
+@pytest.mark.parametrize("model,loss", [("iaffga", "focal"), ("affga", "bce"), ("grconvnet", None)])
+def test_fast_dev_run(tmp_path, root, model, loss):
+    cfg = _cfg(model, root, tmp_path / "run", ["+trainer.fast_dev_run=true"])
+    if loss:
+        assert cfg.model.loss.kind == loss and cfg.model.loss.alpha == 0.25 and cfg.model.loss.gamma == 2.0
+        assert cfg.model.net.depth == 101 and cfg.model.net.angle_bins == 120  # the paper's defaults
+    assert cfg.data.target_maps == ("grconv" if model == "grconvnet" else "aga")
+    metrics = train(cfg)
+    assert np.isfinite(metrics["train/loss"]) and 0.0 <= metrics["val/rect_acc"] <= 1.0
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, root):
+    from training.export import export
+
+    out = tmp_path_factory.mktemp("grasp_export")
+    cfg = _cfg("iaffga", root, out / "run", ["++trainer.max_steps=2", "trainer.val_check_interval=2", "test=false"])
+    train(cfg)
+    onnx = export(out / "run" / "checkpoints" / "last.ckpt", out / "models")
+    return onnx
+
+
+def test_onnx_matches_torch_and_the_card(exported):
+    from training.export import load_module
+
+    card = json.loads(exported.with_suffix(".json").read_text())
+    assert card["input"]["shape"] == [1, 3, 64, 64] and card["input"]["fill"] == 0 and card["angle_bins"] == 120
+    assert card["width_scale"] == 200.0 and card["input"]["form"] == "crop" and card["data_version"]
+    import onnxruntime as ort
+
+    module = load_module(Path(card["checkpoint"]))
+    x = torch.randn(1, 3, 64, 64)
+    ref = module.predict_maps(x)
+    sess = ort.InferenceSession(str(exported), providers=["CPUExecutionProvider"])
+    outs = dict(zip([o.name for o in sess.get_outputs()], sess.run(None, {"image": x.numpy()})))
+    for name in ("confidence", "angle", "width"):
+        np.testing.assert_allclose(outs[name], ref[name], atol=1e-4, rtol=1e-3)
+
+
+def test_detector_no_graspable_region_and_full_frame_pixels(exported, root):
+    from datasets.grasp_data import read_rgb
+    from inference import GraspDetector
+    from inference.grasp_pose import Grasp2D
+
+    det = GraspDetector.from_card(exported.with_suffix(".json"), threads=1)
+    det.decode_cfg["threshold"] = 0.0  # an untrained net: any peak is a grasp
+    rgb = read_rgb(root / "scene_000000" / "rgb.png")
+    empty = det.detect_on_target(rgb, np.zeros(rgb.shape[:2], bool))
+    assert not empty and "empty" in empty.reason
+    border = np.zeros(rgb.shape[:2], bool)
+    border[:5, 10:20] = True
+    assert "border" in det.detect_on_target(rgb, border).reason
+    mask = np.zeros(rgb.shape[:2], bool)
+    mask[50:70, 30:60] = True
+    (g,) = det.detect_on_target(rgb, mask)
+    assert isinstance(g, Grasp2D) and 45 - 32 <= g.center_px[0] <= 45 + 32 and 60 - 32 <= g.center_px[1] <= 60 + 32
+    assert len(det.detect_on_scene(rgb, top_k=2)) >= 1
+
+
+def test_card_that_does_not_match_the_onnx_is_a_clear_error(exported, tmp_path):
+    from inference.grasp_detector import GraspCardError, GraspDetector
+
+    card = json.loads(exported.with_suffix(".json").read_text())
+    card["input"]["shape"] = [1, 4, 64, 64]
+    card["onnx"] = str(exported)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(card))
+    with pytest.raises(GraspCardError, match="input shape"):
+        GraspDetector.from_card(bad)
+    with pytest.raises(GraspCardError, match="no such model card"):
+        GraspDetector.from_card(tmp_path / "missing.json")
