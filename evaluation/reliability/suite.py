@@ -104,11 +104,17 @@ def run_suite(args: dict) -> int:
                 continue
             t = time.perf_counter()
             print(f"--- part {k}", flush=True)
-            if k == 4:
-                ref = work / "part2" / "reference"
-                new = part4(work / "part4", args, ref if ref.is_dir() else None)
-            else:
-                new = fn(work / f"part{k}", args)
+            try:
+                if k == 4:
+                    ref = work / "part2" / "reference"
+                    new = part4(work / "part4", args, ref if ref.is_dir() else None)
+                else:
+                    new = fn(work / f"part{k}", args)
+            except Exception as e:  # noqa: BLE001 - a broken part is a row with a crash, the others still run
+                import traceback
+
+                new = [Row(f"{k} (the part itself failed)", crashes=1, seconds=time.perf_counter() - t,
+                           failures=[f"part {k}: {type(e).__name__}: {e}", traceback.format_exc(limit=6)])]
             rows += new
             if k != 5:
                 timed += time.perf_counter() - t
