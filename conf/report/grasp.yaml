@@ -9,7 +9,7 @@ threads: 2                  # onnxruntime intra-op threads (the fps target is fo
 timing_targets: 40          # test targets timed (x 3 repeats)
 physical:
   enabled: true
-  max_targets: null         # null: every test target with a positive grasp; else a seeded subset
+  max_targets: null         # null: every test target; else a seeded subset of this many per category
   no_positive: true         # also trial the top-1 grasp on the targets without a positive (own category)
   workers: 1
 study:                      # Table 3 rows; runs cached under <report_dir>/runs/<model>_s<seed>/

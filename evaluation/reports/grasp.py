@@ -162,13 +162,16 @@ def time_detector(det: GraspDetector, root: Path, split: str, n: int, repeats: i
 
 
 def physical(records: list[dict], max_targets: int | None, workers: int, seed: int, categories=("positive",)) -> dict:
-    """Run the top-1 grasps of (a seeded subset of) the targets in MuJoCo; fills ``record["trial"]``."""
+    """Run the top-1 grasps of (a seeded subset per category of) the targets in MuJoCo; fills ``record["trial"]``."""
     from inference.grasp_pose import Grasp2D
     from inference.sim.grasp_trial import run_trials
 
-    cand = [i for i, r in enumerate(records) if r["category"] in categories]
-    if max_targets and len(cand) > max_targets:
-        cand = sorted(np.random.default_rng(seed).choice(cand, int(max_targets), replace=False).tolist())
+    cand = []
+    for cat in categories:  # ``max_targets`` per category, a seeded subset
+        idx = [i for i, r in enumerate(records) if r["category"] == cat]
+        if max_targets and len(idx) > max_targets:
+            idx = np.random.default_rng(seed).choice(idx, int(max_targets), replace=False).tolist()
+        cand += sorted(idx)
     items, idx = [], []
     for i in cand:
         g = records[i]["grasp"]
