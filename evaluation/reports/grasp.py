@@ -270,6 +270,11 @@ def run(cfg: DictConfig) -> Path:
         main["n_positive"] = sum(r["category"] == "positive" for r in records)
         main["n_no_positive"] = sum(r["category"] == "no_positive" for r in records)
         main["no_positive_proposed"] = sum(r["category"] == "no_positive" and r["grasp"] is not None for r in records)
+        reasons: dict[str, int] = {}
+        for r in records:
+            if r["category"] == "positive" and r["grasp"] is None:
+                reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
+        main["positive_no_grasp"] = reasons  # e.g. targets touching the image border
         main["speed"] = time_detector(det, root, rc.split, int(rc.timing_targets))
         print(f"rect acc {main['rect_acc']:.4f} on {main['n_positive']} targets; {main['speed']['fps_full']:.1f} fps")
         if rc.physical.enabled:

@@ -38,6 +38,8 @@ def render_main(m: dict) -> list[str]:
     L.append(f"| fps, onnxruntime {sp['threads']} threads, crop + network + decode, 320x320 | {sp['fps_full']:.1f} "
              f"({sp['ms_full']:.1f} ms; network alone {sp['ms_network']:.1f} ms) | >= 20 | "
              f"{_verdict(sp['fps_full'] >= TARGET_FPS)} |")  # fmt: skip
+    if m.get("positive_no_grasp"):
+        L += ["", f"Targets with a positive grasp that got no grasp (counted wrong): {m['positive_no_grasp']}"]
     L += ["", f"Machine load while timing: `{sp['uptime']}` (2 cores shared; process CPU time per detect_on_target "
           f"call plus one network-only call: {sp.get('cpu_ms_per_frame_and_network', float('nan')):.1f} ms)", ""]
     L += ["## Targets without a positive grasp (their own category)", "",
