@@ -373,7 +373,9 @@ def _parse_shape(path: Path, i: int, shape) -> tuple[str, str, np.ndarray, int |
 
 def _unknown_label_message(where: str, label: str, shapes: list, cmap: dict[str, int]) -> str:
     others = sorted(
-        {s.get("label") for s in shapes if isinstance(s, dict) and s.get("label") not in cmap} - {label}
+        {s.get("label") for s in shapes if isinstance(s, dict) and isinstance(s.get("label"), str)}
+        - set(cmap)
+        - {label}
     )
     also = f" (this file also has unknown labels {others})" if others else ""
     return (

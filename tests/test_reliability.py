@@ -73,6 +73,15 @@ def test_points_must_be_numbers_not_strings(tmp_path):
         load_labelme(tmp_path / "s.json")
 
 
+def test_unknown_label_beside_a_non_string_label_is_a_data_error(tmp_path):
+    _good_folder(tmp_path, 1)
+    doc = good_doc("good_0.png")
+    doc["shapes"][0]["label"], doc["shapes"][1]["label"] = "Aspirin", {"a": 1}  # found by the fuzzer
+    (tmp_path / "u.json").write_text(json.dumps(doc))
+    with pytest.raises(DataError, match=r"u\.json: shape 0 .*'Aspirin' is not in the class map"):
+        load_labelme(tmp_path / "u.json")
+
+
 def test_16bit_grey_image_is_scaled_with_a_warning(tmp_path):
     img = (np.arange(48 * 64).reshape(48, 64) * 20).astype(np.uint16)
     cv2.imwrite(str(tmp_path / "g16.png"), img)

@@ -180,6 +180,7 @@ def build(folder: Path) -> list[Case]:
     shape("label_unknown", label="Aspirin")
     shape("label_unicode_unknown", label="\u963f\u83ab\u897f\u6797")
     shape("label_megabyte", label="A" * 1_000_000)
+    doc("label_unknown_beside_a_dict_label", shapes=[_shape(label="Aspirin"), _shape(label={"a": 1})])  # (fuzzer find)
     shape("shape_type_unknown", shape_type="hexagon")
     shape("shape_type_number", shape_type=3)
     shape("group_id_string", group_id="1")

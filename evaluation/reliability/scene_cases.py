@@ -193,7 +193,7 @@ def build(good: Path, root: Path, start: int = 100) -> list[SceneCase]:
     case("meta_grasp_jaw_missing", "meta.json", grasp(jaw_size_px=_DROP))
     case("meta_scene_id_number", "meta.json", m(scene_id=7), grasp="any")
     case("meta_extra_key", "meta.json", m(comment="a note a user added"), default="accept")
-    case("meta_no_instances", "meta.json", m(instances=[]), default="accept")
+    case("meta_no_instances", "meta.json", m(instances=[]), default="accept", grasp="any")
     # (grasp="any": fields helper A's grasp reader does not read)
     return cases
 
