@@ -111,6 +111,22 @@ class EpisodeRunner:
     def _class_of(self, gid: int | None) -> str | None:
         return None if gid is None else self.classes.get(int(gid))
 
+    def _held_now(self, candidate: int | None, opening_m: float) -> int | None:
+        """The drug between the fingers: the simulator's contact test (both pads touch it), or -- when that
+        flickers for a frame -- the ``candidate`` drug whose centre moves with the TCP (within 6 cm) while the
+        jaws are held open by something (gap > 3 mm)."""
+        held = self.cell.held_object()
+        if held is not None:
+            return held
+        if opening_m <= 0.003:
+            return None
+        tcp = (self.motion.T_world_base @ self.robot.state().T_base_tcp)[:3, 3]
+        pos = self.cell.drug_positions()
+        ids = [candidate] if candidate is not None else list(range(1, len(pos) + 1))
+        near = [(float(np.linalg.norm(pos[k - 1] - tcp)), k) for k in ids]
+        d, k = min(near) if near else (np.inf, None)
+        return k if d < 0.06 else None
+
     def _hold(self, seconds: float):
         """Stay still ``seconds`` (a zero-motion trajectory through the exact check) so physics runs on."""
         q = self.robot.state().q
@@ -195,10 +211,10 @@ class EpisodeRunner:
         if not self._run(a, rec, "approach", plan.approach):
             self._recover(rec)
             return
-        robot.close_gripper()
-        held = self.cell.held_object()
+        opening = robot.close_gripper()
+        held = self._held_now(target.instance.group_id if target.instance is not None else None, opening)
         if held is None:
-            a.cause, a.detail = "grasp_missed", "nothing between the fingers after closing"
+            a.cause, a.detail = "grasp_missed", f"nothing between the fingers after closing (jaw gap {opening * 1000:.1f} mm)"
             rec.event(a.cause)
             self._recover(rec)
             return
@@ -217,7 +233,7 @@ class EpisodeRunner:
             if not self._run(a, rec, "transfer", TimeWindow(tr, w0, w1)):
                 self._recover(rec)
                 return
-        held = self.cell.held_object()
+        held = self._held_now(held, self.robot.state().gripper_opening_m)
         a.held_group, a.held_class = held, self._class_of(held)
         if held is not None:
             a.lift_m = float(self.cell.drug_positions()[held - 1][2] - z0)

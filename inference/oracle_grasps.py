@@ -5,7 +5,7 @@ short cylinder (VE 55 mm, Niu 50 mm) also fits the 85 mm stroke along its axis, 
 that is the only top-down grasp of one lying against the tray wall or alongside a neighbour, where a finger
 cannot go down beside it. The candidate is in the meta.json format, with the labels' finger-footprint
 collision test (``collision_free``: nothing above the finger tips ``insertion_m`` below the grasp point in
-both finger footprints), on the captured (noisy) depth: its 5th percentile per footprint.
+both finger footprints), on the captured (noisy) depth: its 1st percentile per footprint.
 """
 
 from __future__ import annotations
@@ -73,8 +73,8 @@ def end_cap_grasp(spec: DrugSpec, pose: dict, mask: np.ndarray, depth_m: np.ndar
     seen = depth_m[on]
     seen = seen[np.isfinite(seen) & (seen > 0)]
     tip = z + gp.insertion_m - gp.depth_tolerance_m
-    # the captured depth is noisy (D435 model): the 5th percentile is the footprint's top, as grasp_to_world's
-    free = bool(inside and seen.size and np.percentile(seen, 5) >= tip)
+    # the captured depth is noisy (D435 model): its 1st percentile is the footprint's top
+    free = bool(inside and seen.size and np.percentile(seen, 1) >= tip)
     return {
         "center_px": [float(uvz[0, 0]), float(uvz[0, 1])],
         "angle_rad": float(math.atan2(d_px[1], d_px[0]) % math.pi),

@@ -129,6 +129,9 @@ class Pipeline:
         self.stroke_m = float(g.get("stroke_m", 0.085))
         self.top_k = int(g.get("top_k", 3))
         self.end_cap_grasps = bool(g.get("oracle_end_caps", True))
+        self.tray_size_m = g.get("tray_size_m")  # inner floor (world frame, centred at the origin); None = no check
+        self.wall_clearance_m = float(g.get("wall_clearance_m", 0.004))
+        self.finger_m = (float(g.get("pad_width_m", 0.02)), float(g.get("finger_thickness_m", 0.01)))
         self.ground_truth = ground_truth
         self.faults = faults
         self.segmenter = self.detector = self.sr = None
@@ -305,9 +308,31 @@ class Pipeline:
                     continue
                 finally:
                     t_pose += time.perf_counter() - t1
+                wall = self._near_wall(g3)
+                if wall:
+                    reasons.append(f"{self._name(inst)}: {wall}")
+                    continue
                 timings = {"grasp": (time.perf_counter() - t0 - t_pose) * 1e3, "pose": t_pose * 1e3}
                 return Target(idx, inst, g, g3), timings
         raise NothingFound("no graspable target: " + "; ".join(reasons[:6]))
+
+    def _near_wall(self, g3: Grasp3D) -> str:
+        """Why the open fingers would touch a tray wall ("" if they do not): the finger footprints (pad width
+        along TCP x, thickness along TCP y, at +-(opening + thickness) / 2) must keep ``wall_clearance_m``
+        inside the tray's inner walls."""
+        if self.tray_size_m is None:
+            return ""
+        T = g3.T_world_tcp
+        x, y = T[:3, 0], T[:3, 1]
+        w, t = self.finger_m
+        half = np.array(self.tray_size_m, float) / 2 - self.wall_clearance_m
+        for side in (-1.0, 1.0):
+            c = T[:3, 3] + side * y * (g3.opening_m + t) / 2
+            for sx, sy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
+                p = c + sx * x * w / 2 + sy * y * t / 2
+                if abs(p[0]) > half[0] or abs(p[1]) > half[1]:
+                    return f"a finger would touch the tray wall (corner at ({p[0]:.3f}, {p[1]:.3f}) m)"
+        return ""
 
     @staticmethod
     def _name(inst: Instance | None) -> str:

@@ -63,16 +63,29 @@ def build_pipeline(cfg: DictConfig, cell, layout, faults_seed: int = 0) -> Pipel
     planner = build_planner(cfg, layout)
     box = layout.box
     motion = MotionPlanner(
-        planner, layout.kinematics(), layout.T_world_base, box.centre_world,
-        box_rim_z=float(box.centre_world[2]) + box.wall_height_m, floor_z=0.0,
+        planner,
+        layout.kinematics(),
+        layout.T_world_base,
+        box.centre_world,
+        box_rim_z=float(box.centre_world[2]) + box.wall_height_m,
+        floor_z=0.0,
         params=MotionParams.from_config(cfg.pipeline.get("motion")),
-        place_height_m=layout.place_height_m, tray_rim_z=float(cfg.sim.tray_wall_height_m),
+        place_height_m=layout.place_height_m,
+        tray_rim_z=float(cfg.sim.tray_wall_height_m),
     )
     faults = FaultInjector.from_config(OmegaConf.to_container(cfg.faults, resolve=True), seed=faults_seed)
     pcfg = OmegaConf.to_container(cfg.pipeline, resolve=True)
     pcfg["perception"] = str(cfg.perception)
-    return Pipeline(pcfg, cell.camera, cell.robot, motion, catalog, ground_truth=cell.ground_truth,
-                    faults=faults if faults.active else None)
+    pcfg.setdefault("grasp", {})["tray_size_m"] = list(cfg.sim.tray_size_m)  # the workspace the fingers must stay in
+    return Pipeline(
+        pcfg,
+        cell.camera,
+        cell.robot,
+        motion,
+        catalog,
+        ground_truth=cell.ground_truth,
+        faults=faults if faults.active else None,
+    )
 
 
 def build(cfg: DictConfig, faults_seed: int = 0):

@@ -96,3 +96,16 @@ def test_end_cap_grasp_of_a_lying_cylinder():
     assert not end_cap_grasp(ve, pose, mask, blocked, K, T_WORLD_CAM)["collision_free"]
     upright = {"position_m": [0.0, 0.0, 0.0275], "quat_wxyz": [1.0, 0.0, 0.0, 0.0]}
     assert end_cap_grasp(ve, upright, mask, depth, K, T_WORLD_CAM) is None
+
+
+def test_grasp_beside_the_tray_wall_is_not_tried(setup):
+    from inference.grasp_pose import Grasp3D
+
+    _, pipe = setup
+    pipe.tray_size_m = (0.46, 0.34)
+    T = np.eye(4)
+    T[:3, :3] = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # jaws close along world x
+    for x, near in ((0.0, False), (0.23 - 0.03, True)):
+        T[:3, 3] = [x, 0.0, 0.02]
+        g3 = Grasp3D(T[:3, 3].copy(), 0.0, 0.04, 0.6, T.copy())
+        assert bool(pipe._near_wall(g3)) == near

@@ -20,6 +20,9 @@ grasp:
   margin_m: 0.006             # opening = object width + margin (the labels' footprint test: 2 x 2.5 mm clearance)
   stroke_m: 0.085
   top_k: 3                    # grasp candidates tried per target
+  wall_clearance_m: 0.004      # open fingers stay this far inside the tray walls (a grasp nearer is not tried)
+  pad_width_m: 0.02            # finger footprint (conf/robot/gripper.yaml)
+  finger_thickness_m: 0.01
   oracle_end_caps: true       # perception=oracle: add end-cap grasps of lying short cylinders (inference/oracle_grasps.py)
 motion:
   approach_m: 0.08            # pre-grasp above the grasp
