@@ -184,3 +184,9 @@ def test_seg_trainer_max_time_stop_between_validations(tmp_path, monkeypatch):
     assert float(val[-1]["val/mask_map50"]) == pytest.approx(metrics["val/mask_map50"])
     assert last["seg_best_metrics"]  # the module's own best-by-validation metrics travel in the checkpoint
     assert (tmp_path / "results.png").stat().st_size > 10_000
+
+
+def test_fit_without_validation_still_leaves_the_final_state(tmp_path):
+    model, trainer, _ = _fit(tmp_path, max_steps=6)
+    trainer.fit(model, _loader())  # no val loader: nothing to validate, last.ckpt is still the final step
+    assert model.validated_at == [] and _last(tmp_path)["global_step"] == 6

@@ -55,9 +55,9 @@ class FinalStateCheckpoint(ModelCheckpoint):
         """Run the fit's validation loop once more on the current weights (as the epoch loop does)."""
         if not self.final_validation or trainer.global_step == self._validated_step or trainer.global_step == 0:
             return
-        val_loop = trainer.fit_loop.epoch_loop.val_loop
-        if not trainer.enable_validation and not trainer.num_val_batches:
+        if not trainer.enable_validation:  # no val data, no validation_step, or limit_val_batches=0
             return
+        val_loop = trainer.fit_loop.epoch_loop.val_loop
         rank_zero_info(
             f"{reason}: validating the final weights (epoch {trainer.current_epoch}, step {trainer.global_step})"
         )
