@@ -190,3 +190,12 @@ def test_fit_without_validation_still_leaves_the_final_state(tmp_path):
     model, trainer, _ = _fit(tmp_path, max_steps=6)
     trainer.fit(model, _loader())  # no val loader: nothing to validate, last.ckpt is still the final step
     assert model.validated_at == [] and _last(tmp_path)["global_step"] == 6
+
+
+def test_resume_from_the_final_state_continues_where_the_timer_stopped(tmp_path):
+    model, trainer, _ = _fit(tmp_path, [StopAtBatch(6)], max_epochs=4, check_val_every_n_epoch=3)
+    trainer.fit(model, _loader(), _loader())  # stopped in epoch 2 after 6 steps, validated there
+    model2, trainer2, _ = _fit(tmp_path, max_epochs=4, check_val_every_n_epoch=3)
+    trainer2.fit(model2, _loader(), _loader(), ckpt_path=str(tmp_path / "ckpt" / "last.ckpt"))
+    assert trainer2.global_step == 6 + 4 * (4 - 2)  # epochs 2 and 3 (the stopped epoch counts as done)
+    assert model2.validated_at == [10, 14] and _last(tmp_path)["global_step"] == 14
