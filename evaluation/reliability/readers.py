@@ -426,3 +426,106 @@ def catalog(work: Path) -> Row:
     row.seconds = time.perf_counter() - t0
     row.notes.append("reader: sim_datagen.catalog.load_catalog")
     return row
+
+
+def cornell(work: Path) -> Row:
+    """helper A's Cornell reader (``datasets.cornell``): ``read_cpos`` + the image, per item, then the batch
+    (``CornellDataModule.load_split`` over a folder of every case and good items). Reported, not fixed (A's file)."""
+    import cv2
+
+    from datasets.cornell import CornellDataModule, read_cpos
+    from datasets.grasp_data import read_rgb
+
+    row = Row("1 readers: Cornell grasp files (helper A)")
+    t0 = time.perf_counter()
+    folder = work / "cornell"
+    folder.mkdir(parents=True)
+    rng = np.random.default_rng(4)
+    img = rng.integers(0, 255, (120, 160, 3), dtype=np.uint8)
+    rect = "50.0 40.0\n90.0 40.0\n90.0 60.0\n50.0 60.0\n"
+    cases: list[tuple[str, Path, Path, str]] = []
+    idx = [100]
+
+    def item(name: str, cpos, png=None, expect: str = "reject") -> None:
+        i = idx[0]
+        idx[0] += 1
+        c, p = folder / f"pcd{i:04d}cpos.txt", folder / f"pcd{i:04d}r.png"
+        if cpos == "DIR":
+            c.mkdir()
+        elif cpos is not None:
+            (c.write_bytes if isinstance(cpos, bytes) else c.write_text)(cpos)
+        if png is None:
+            cv2.imwrite(str(p), img)
+        elif png == "MISSING":
+            pass
+        else:
+            p.write_bytes(png)
+        cases.append((name, c, p, expect))
+
+    good_png = cv2.imencode(".png", img)[1].tobytes()
+    item("empty_file", "")
+    item("three_lines", "50 40\n90 40\n90 60\n")
+    item("five_lines", rect + "1 2\n")
+    item("nan_coordinate", rect.replace("90.0 40.0", "NaN 40.0"))
+    item("all_nan_rectangle", "NaN NaN\n" * 4)
+    item("inf_coordinate", rect.replace("90.0 40.0", "inf 40.0"))
+    item("garbage_line", rect.replace("90.0 40.0", "hello world"))
+    item("one_number_per_line", "50\n90\n90\n50\n")
+    item("comma_separated", rect.replace(" ", ","))
+    item("three_numbers_per_line", rect.replace("\n", " 7\n"), expect="any")
+    item("binary_garbage", rng.bytes(2000))
+    item("utf16", rect.encode("utf-16"))
+    item("bom", b"\xef\xbb\xbf" + rect.encode(), expect="any")
+    item("folder_named_cpos", "DIR")
+    item("huge_coordinates", rect.replace("90.0 40.0", "1e308 1e308"))
+    item("outside_the_image", rect.replace("90.0", "5000.0"))
+    item("negative_coordinates", rect.replace("50.0", "-500.0"))
+    item("degenerate_rectangle", "50 40\n" * 4)
+    item("crlf_line_endings", rect.replace("\n", "\r\n"), expect="accept")
+    item("tab_separated", rect.replace(" ", "\t"), expect="accept")
+    item("trailing_blank_lines", rect + "\n\n\n", expect="accept")
+    item("scientific_notation", rect.replace("50.0", "5.0e1"), expect="accept")
+    item("two_rectangles", rect + rect, expect="accept")
+    item("png_truncated", rect, good_png[: len(good_png) // 2])
+    item("png_empty", rect, b"")
+    item("png_random_bytes", rect, rng.bytes(3000))
+    item("png_grey", rect, cv2.imencode(".png", img[..., 0])[1].tobytes(), expect="any")
+    item("png_16bit", rect, cv2.imencode(".png", img.astype(np.uint16) * 257)[1].tobytes(), expect="any")
+    item("png_1x1", rect, cv2.imencode(".png", img[:1, :1])[1].tobytes())
+    item("png_missing", rect, "MISSING")
+    item("png_text", rect, b"not a png")
+    item("cpos_missing", None)
+    good = {}  # good items (ids 0..3): each its own rectangle, so the batch's records can be told apart
+    for k in range(4):
+        cv2.imwrite(str(folder / f"pcd{k:04d}r.png"), img)
+        (folder / f"pcd{k:04d}cpos.txt").write_text(rect.replace("50.0", f"{51.0 + k:.1f}"))
+        good[k] = [(g.cx, g.cy, g.angle, g.width, g.jaw) for g in read_cpos(folder / f"pcd{k:04d}cpos.txt")]
+    before = fingerprint(folder)
+
+    for name, c, p, expect in cases:  # an item = its rectangles + its image, as load_split reads them
+        out = classify(lambda c=c, p=p: (read_cpos(c), read_rgb(p)), [c.name, p.name])
+        tally(row, name, out, expect)
+    # the batch: every split of a CornellDataModule over the whole folder
+    dm = CornellDataModule(str(folder), split_seed=0, num_workers=0)
+    loaded = []
+    for split in ("train", "val", "test"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                items, _ = dm.load_split(split)
+                loaded += [[(g.cx, g.cy, g.angle, g.width, g.jaw) for g in it.positives] for it in items]
+            except Exception as e:  # noqa: BLE001
+                row.crashes += 1
+                row.failures.append(f"{row.part} / CornellDataModule.load_split({split!r}) over the folder: "
+                                    f"{type(e).__name__}: {str(e)[:200]}")
+    lost = [k for k, v in good.items() if v not in loaded]
+    if lost:
+        row.lost_or_modified += len(lost)
+        row.failures.append(f"{row.part}: good items {lost} not loaded by the batch (its splits stopped at a bad file)")
+    row.notes.append(
+        f"batch: CornellDataModule.load_split over a folder of {len(cases)} cases + {len(good)} good items "
+        f"(train/val/test): {len(loaded)} records, good items lost: {lost}"
+    )
+    _check_disk(row, before, fingerprint(folder))
+    row.seconds = time.perf_counter() - t0
+    return row
