@@ -74,6 +74,7 @@ class EpisodeResult:
     per_class: dict = field(default_factory=dict)  # class -> [successes, attempts]
     causes: dict = field(default_factory=dict)  # failure cause -> count
     loop_errors: int = 0
+    left: list = field(default_factory=list)  # drugs left in the tray: [class, distance of its centre to a wall (m)]
     rrd: str | None = None
 
     @property
@@ -424,6 +425,7 @@ class EpisodeRunner:
             per_class=per_class,
             causes=causes,
             loop_errors=loop_errors,
+            left=self._left_in_tray(),
             rrd=rec.path,
         )
         rec.event(
@@ -432,6 +434,16 @@ class EpisodeRunner:
         )
         rec.close()
         return result
+
+    def _left_in_tray(self) -> list:
+        size = self.pipe.tray_size_m
+        pos = self.cell.drug_positions()
+        out = []
+        for k in self.cell.objects_in_tray():
+            p = pos[k - 1]
+            wall = float(min(size[0] / 2 - abs(p[0]), size[1] / 2 - abs(p[1]))) if size is not None else None
+            out.append([self.classes.get(k), None if wall is None else round(wall, 4)])
+        return out
 
     def _fired_since(self, before: dict) -> list:
         """The faults injected since the ``before`` snapshot of ``faults.fired``."""
