@@ -26,6 +26,7 @@ study:                      # Table 3 rows; runs cached under <report_dir>/runs/
   timing_targets: 20
   physical_targets: 50      # seeded subset of the positive test targets trialled per run (0 = none)
 speed_configs:              # untrained networks timed in onnxruntime (decode included)
+  affga_resnet18_cpu_default: {_target_: training.models.affga.AFFGANet, depth: 18, backbone_width: 0.25, width: 0.125}
   affga_resnet101_paper: {_target_: training.models.affga.AFFGANet, depth: 101, backbone_width: 1.0, width: 1.0}
   affga_resnet18_full_width: {_target_: training.models.affga.AFFGANet, depth: 18, backbone_width: 1.0, width: 1.0}
 speed_repeats: 5
