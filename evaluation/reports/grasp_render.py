@@ -78,10 +78,10 @@ def render_study(s: dict) -> list[str]:
 
 def render_speed(sc: dict) -> list[str]:
     L = ["## onnxruntime speed of other configurations (untrained weights, decode included)", "",
-         "| configuration | parameters (M) | ms | fps |", "| --- | --- | --- | --- |"]  # fmt: skip
+         "| configuration | parameters (M) | ms | fps | process CPU ms |", "| --- | --- | --- | --- | --- |"]  # fmt: skip
     for name, r in sc.items():
         L.append(f"| {name} ({r['size']}x{r['size']}, {r['threads']} threads) | {r['parameters'] / 1e6:.2f} | "
-                 f"{r['ms']:.1f} | {r['fps']:.2f} |")  # fmt: skip
+                 f"{r['ms']:.1f} | {r['fps']:.2f} | {r.get('cpu_ms', float('nan')):.1f} |")  # fmt: skip
     L += ["", f"Load: `{next(iter(sc.values()))['uptime']}`", ""]
     return L
 

@@ -129,12 +129,14 @@ def time_configs(configs: DictConfig | dict, out: Path, threads: int, repeats: i
 
         once()
         ts = []
+        c0 = time.process_time()
         for _ in range(repeats):
             t0 = time.perf_counter()
             once()
             ts.append((time.perf_counter() - t0) * 1000)
+        cpu_ms = (time.process_time() - c0) * 1000 / repeats  # all threads of this process
         ms = float(np.median(ts))
-        res[name] = {"ms": ms, "fps": 1000 / ms, "parameters": int(sum(p.numel() for p in net.parameters())),
+        res[name] = {"ms": ms, "fps": 1000 / ms, "cpu_ms": cpu_ms, "parameters": int(sum(p.numel() for p in net.parameters())),
                      "threads": threads, "size": size, "uptime": uptime()}  # fmt: skip
         print(f"speed {name}: {ms:.1f} ms ({1000 / ms:.1f} fps), {res[name]['parameters'] / 1e6:.2f} M params")
     return res
