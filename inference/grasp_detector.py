@@ -63,7 +63,9 @@ class GraspDetector:
     def from_card(cls, card_json_path: str | Path, threads: int = 2) -> GraspDetector:
         p = Path(card_json_path)
         if not p.is_file():
-            raise GraspCardError(f"{p}: no such model card; export one with python -m training.export checkpoint=...")
+            raise GraspCardError(
+                f"{p}: no such model card; export one with python -m training.export checkpoint=..."
+            )
         try:
             card = json.loads(p.read_text())
         except json.JSONDecodeError as err:
@@ -80,19 +82,25 @@ class GraspDetector:
         where = f"{self.path} vs its card"
         inputs = self.session.get_inputs()
         if len(inputs) != 1 or inputs[0].name != self.card["input"]["name"]:
-            raise GraspCardError(f"{where}: ONNX inputs {[i.name for i in inputs]} != card input {self.card['input']['name']!r}")
+            raise GraspCardError(
+                f"{where}: ONNX inputs {[i.name for i in inputs]} != card input {self.card['input']['name']!r}"
+            )
         want, got = self.card["input"]["shape"][1:], list(inputs[0].shape[1:])
         if [int(v) for v in want] != [v if isinstance(v, int) else -1 for v in got]:
             raise GraspCardError(f"{where}: ONNX input shape {got} != card (C, H, W) {want}; re-export")
         names = [o.name for o in self.session.get_outputs()]
         if sorted(names) != sorted(self.card["outputs"]):
-            raise GraspCardError(f"{where}: ONNX outputs {names} != card outputs {sorted(self.card['outputs'])}")
+            raise GraspCardError(
+                f"{where}: ONNX outputs {names} != card outputs {sorted(self.card['outputs'])}"
+            )
 
     # ----------------------------------------------------------------------------------------------- core
     def raw(self, image: np.ndarray, depth: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Network outputs (batch squeezed) for an image in the input form."""
         if image.shape[:2] != (self.size, self.size) or image.ndim != 3 or image.shape[2] != 3:
-            raise ValueError(f"image of shape {image.shape}: the network takes ({self.size}, {self.size}, 3) uint8 RGB")
+            raise ValueError(
+                f"image of shape {image.shape}: the network takes ({self.size}, {self.size}, 3) uint8 RGB"
+            )
         if self.use_depth and depth is None:
             raise ValueError("this model takes RGB-D input (card input.channels = rgbd): pass depth=")
         x = network_input(image, depth if self.use_depth else None)[None]
@@ -121,11 +129,15 @@ class GraspDetector:
             return NoGraspableRegion(str(err))
         rects = self._rects(crop.image, crop.depth, top_k)
         if not rects:
-            return NoGraspableRegion(f"no grasp above score {self.decode_cfg.get('threshold', 0.0)} on the target")
+            return NoGraspableRegion(
+                f"no grasp above score {self.decode_cfg.get('threshold', 0.0)} on the target"
+            )
         ox, oy = crop.offset_xy
         return [_rect_to_grasp(r, -ox, -oy) for r in rects]
 
-    def detect_on_scene(self, rgb_full: np.ndarray, depth: np.ndarray | None = None, top_k: int = 1) -> list[Grasp2D]:
+    def detect_on_scene(
+        self, rgb_full: np.ndarray, depth: np.ndarray | None = None, top_k: int = 1
+    ) -> list[Grasp2D]:
         """The letterboxed full-scene form; grasps in full-frame pixels (empty list when none is found)."""
         lb = letterbox_scene(rgb_full, self.size, depth=depth, fill=self.fill)
         img, scale, (px, py) = lb[:3]
