@@ -23,7 +23,6 @@ from training.models.yolo_blocks import (
 )
 from training.models.yolo_easb import YoloSeg
 
-
 # GlobalContext's attention-logit bias: a softmax over positions ignores a constant added to every logit, so
 # its gradient is zero by construction (numerically 0 or ~1e-9, depending on the random input).
 ZERO_GRAD_BY_DESIGN = ("attn.bias",)
