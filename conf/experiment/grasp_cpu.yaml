@@ -21,6 +21,8 @@ model:
     GRConvNet:             # channels 8 (published: 32): at 320x320 the 32-channel net is ~18 GMAC (0.4 fps in
       channels: 8          # onnxruntime here); 8 channels is ~1 GMAC, the compute class of the CPU IAFFGA-Net
 trainer:
+  min_epochs: 0            # conf/trainer/default.yaml's min_epochs=1 keeps a run going past max_time until the
+                           # 8141-crop epoch ends (seen: "Time limit reached" ignored at 71 min, step 510 of 1017)
   max_epochs: 500
   max_time: "00:01:10:00"  # + data set-up (~1.5 min) and the final test pass (~3 min): < 90 min
   val_check_interval: 300  # validate every 300 steps
