@@ -117,7 +117,9 @@ class MotionPlanner:
         self.box_place_world = np.asarray(box_place_world, dtype=float).reshape(3)
         self.box_rim_z = float(box_rim_z)
         self.floor_z = float(floor_z)
-        self.place_height_m = float(place_height_m)  # TCP above the box floor at the release (conf/robot/ur5.yaml)
+        self.place_height_m = float(
+            place_height_m
+        )  # TCP above the box floor at the release (conf/robot/ur5.yaml)
         self.tray_rim_z = float(tray_rim_z)
         self.p = params or MotionParams()
         self.limits = planner.limits
@@ -182,7 +184,9 @@ class MotionPlanner:
         return T
 
     # -- plans --------------------------------------------------------------------------------------
-    def pick(self, q_start, T_world_grasp: np.ndarray, drug_size_m: float | None = None, slot: int = 0) -> PickPlan:
+    def pick(
+        self, q_start, T_world_grasp: np.ndarray, drug_size_m: float | None = None, slot: int = 0
+    ) -> PickPlan:
         """Approach, transfer and retreat for a grasp pose (world, TCP top-down); ``drug_size_m``: the drug's
         largest dimension (how far it can hang below the TCP); ``slot``: where in the box (``PLACE_SLOTS``).
         Raises IKError / PlanningError."""

@@ -69,7 +69,9 @@ class SelectionWeights:
         known = set(cls.__dataclass_fields__)
         bad = sorted(set(cfg) - known - {"method"})
         if bad:
-            raise ConfigError(f"pipeline.selection: unknown key(s) {bad}; known: {sorted(known)} and 'method'")
+            raise ConfigError(
+                f"pipeline.selection: unknown key(s) {bad}; known: {sorted(known)} and 'method'"
+            )
         return cls(**{k: v for k, v in cfg.items() if k in known})
 
 
@@ -129,7 +131,9 @@ class GraspSelector:
         obs_long, obs_short = max(rw, rh) * m_per_px, min(rw, rh) * m_per_px
         tol = self.w.face_tolerance
         faces = candidate_faces(spec)
-        fits_height = [f for f in faces if not np.isfinite(top_height) or f[2] <= top_height * (1 + tol) + 0.005]
+        fits_height = [
+            f for f in faces if not np.isfinite(top_height) or f[2] <= top_height * (1 + tol) + 0.005
+        ]
         pool = fits_height or faces
         containing = [f for f in pool if f[0] >= obs_long * (1 - tol) and f[1] >= obs_short * (1 - tol)]
         face = min(containing, key=lambda f: f[3]) if containing else max(pool, key=lambda f: f[3])
@@ -149,7 +153,9 @@ class GraspSelector:
             return []
         h, w = depth_m.shape
         grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float32)
-        grad = cv2.magnitude(cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3))
+        grad = cv2.magnitude(
+            cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
+        )
         grad /= 4.0  # the 3x3 Sobel's gain: a unit step reads 4
         depth = np.where(np.isfinite(depth_m) & (depth_m > 0), depth_m, np.nan).astype(np.float32)
         label = np.zeros((h, w), np.int32)  # which instance owns a pixel (last one wins on overlap)
@@ -170,11 +176,15 @@ class GraspSelector:
             if np.isfinite(z) and T_world_cam is not None:
                 u, v = float(np.median(xs)), float(np.median(ys))
                 ray = np.array([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], 1.0]) * z
-                top_height = float((np.asarray(T_world_cam)[:3, :3] @ ray + np.asarray(T_world_cam)[:3, 3])[2])
+                top_height = float(
+                    (np.asarray(T_world_cam)[:3, :3] @ ray + np.asarray(T_world_cam)[:3, 3])[2]
+                )
                 top_height -= self.w.floor_z_m
             vis, face = self._visibility(inst.mask, self.specs.get(inst.class_name), z, fpx, top_height)
             boundary = (m - cv2.erode(m, kernel)).astype(bool)
-            edge = float(np.clip(grad[boundary] / self.w.edge_ref, 0.0, 1.0).mean()) if boundary.any() else 0.0
+            edge = (
+                float(np.clip(grad[boundary] / self.w.edge_ref, 0.0, 1.0).mean()) if boundary.any() else 0.0
+            )
             ring = cv2.dilate(m, ring_kernel).astype(bool) & ~inst.mask
             n_ring = int(ring.sum())
             overlap = 0.0
@@ -184,8 +194,15 @@ class GraspSelector:
                 known = np.isfinite(dz)
                 higher = int((dz[known] < z - self.w.overlap_depth_tol_m).sum()) if np.isfinite(z) else 0
                 overlap = (higher + 0.5 * int((~known).sum())) / n_ring
-            height = float(np.clip(top_height / self.w.height_ref_m, 0.0, 1.0)) if np.isfinite(top_height) else 0.0
-            total = self.w.w_vis * vis + self.w.w_edge * edge - self.w.w_overlap * overlap + self.w.w_height * height
+            height = (
+                float(np.clip(top_height / self.w.height_ref_m, 0.0, 1.0)) if np.isfinite(top_height) else 0.0
+            )
+            total = (
+                self.w.w_vis * vis
+                + self.w.w_edge * edge
+                - self.w.w_overlap * overlap
+                + self.w.w_height * height
+            )
             out.append(Score(vis, edge, float(overlap), height, float(total), z, face))
         return out
 
