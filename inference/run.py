@@ -18,6 +18,7 @@ from .cell_layout import load_layout
 from .episode import EpisodeRunner
 from .faults import FaultInjector
 from .motion import MotionParams, MotionPlanner
+from .orders import Order
 from .pipeline import Pipeline
 from .planner.planner import Planner
 from .recording import EpisodeRecorder
@@ -119,6 +120,7 @@ def run(cfg: DictConfig) -> Path:
     todo = [s for s in seeds if s not in done]
     if cfg.perception not in ("oracle", "learned"):
         raise ConfigError(f"perception: {cfg.perception!r} is not one of oracle, learned")
+    Order.parse(cfg.order, [s.short for s in load_catalog(cfg.sim.get("catalog"))])  # a bad order fails now
     cell, pipe, layout = build(cfg, faults_seed=int(cfg.seed))
     attempts, episodes = JsonLines(out / "attempts.jsonl"), JsonLines(out / "episodes.jsonl")
 
