@@ -1,4 +1,4 @@
-# python -m inference episodes=50 seed=0 perception=oracle|learned order="Amo:2,Ban:1" faults=all10
+# python -m inference episodes=50 seed=0 perception=oracle|learned 'order="Amo:2,Ban:1"' faults=all10
 # The simulated UR5 cell clears 10-drug piles (or fills an order) with the multi-stage pipeline; one
 # rerun .rrd per episode, one JSON line per attempt, a Markdown summary (Table 5 layout).
 defaults:
