@@ -14,12 +14,10 @@ Each sample is ``image`` (C, S, S) float32 (``datasets.grasp_crop.network_input`
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import lightning as L
 import numpy as np
 import torch
@@ -31,6 +29,7 @@ from datasets.grasp_crop import letterbox_scene, mask_center, network_input
 from datasets.grasp_maps import GraspLabel, render_aga_maps, render_grconv_maps
 from datasets.grasp_transforms import GraspAugConfig, apply_grasp_augment, build_grasp_augment
 from datasets.labelme import load_labelme
+from datasets.scene_io import read_depth_png, read_meta, read_rgb_png
 from datasets.splits import read_split
 
 log = logging.getLogger(__name__)
@@ -39,7 +38,17 @@ PATCH_MARGIN = 2
 
 
 def is_positive(g: dict) -> bool:
-    return bool(g.get("on_top")) and bool(g.get("collision_free"))
+    return g.get("on_top") is True and g.get("collision_free") is True
+
+
+def _check_flags(path: Path, meta: dict) -> None:
+    """``on_top`` / ``collision_free`` must be booleans (a string "false" would read as a positive)."""
+    for i, inst in enumerate(meta["instances"]):
+        for k, g in enumerate(inst.get("grasps", [])):
+            for key in ("on_top", "collision_free"):
+                if key in g and not isinstance(g[key], bool):
+                    raise DataError(f"{path}: instances[{i}].grasps[{k}].{key} must be true/false, "
+                                    f"got {str(g[key])[:40]}")  # fmt: skip
 
 
 def grasp_label(g: dict) -> GraspLabel:
@@ -89,21 +98,23 @@ class SplitSummary:
         return s
 
 
-def read_depth_m(path: Path) -> np.ndarray | None:
-    """depth.png (uint16 mm, 0 = invalid) -> float32 metres with NaN; None when missing/unreadable."""
-    d = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if d is None:
-        return None
-    out = d.astype(np.float32) / 1000.0
-    out[d == 0] = np.nan
-    return out
+def read_depth_m(path: Path, expect_hw: tuple[int, int] | None = None) -> np.ndarray:
+    """depth.png (uint16 mm, 0 = invalid) -> float32 metres with NaN (``datasets.scene_io.read_depth_png``: a
+    missing, truncated, 8-bit or wrong-size map is a DataError naming the file; an all-zero map warns)."""
+    return read_depth_png(path, expect_hw)
 
 
-def read_rgb(path: Path) -> np.ndarray:
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if img is None:
-        raise DataError(f"{path}: missing or unreadable image")
-    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+MIN_IMAGE_SIDE = 16  # px: a smaller "image" (e.g. 1x1) cannot hold a grasp rectangle
+
+
+def read_rgb(path: Path, expect_hw: tuple[int, int] | None = None) -> np.ndarray:
+    """An 8-bit colour PNG -> (H, W, 3) uint8 RGB (``datasets.scene_io.read_rgb_png``); a DataError naming the
+    file when it is missing, unreadable, not 8-bit RGB, not ``expect_hw`` or under MIN_IMAGE_SIDE pixels a side."""
+    img = read_rgb_png(path, expect_hw)
+    if min(img.shape[:2]) < MIN_IMAGE_SIDE:
+        raise DataError(f"{path}: a {img.shape[1]}x{img.shape[0]} image is too small for grasp data "
+                        f"(under {MIN_IMAGE_SIDE} px a side)")  # fmt: skip
+    return img
 
 
 def scene_targets(scene_dir: Path, with_pixels: bool = True, depth: bool = False) -> list[TargetRecord]:
@@ -112,16 +123,18 @@ def scene_targets(scene_dir: Path, with_pixels: bool = True, depth: bool = False
     meta_path = scene_dir / "meta.json"
     if not meta_path.is_file():
         raise DataError(f"{meta_path} not found: a grasp scene needs meta.json (written by sim_datagen)")
-    try:
-        meta = json.loads(meta_path.read_text())
-        instances = meta["instances"]
-    except (json.JSONDecodeError, KeyError) as err:
-        raise DataError(f"{meta_path}: not a sim_datagen meta.json ({err})") from err
+    meta = read_meta(meta_path)  # every field checked: finite numbers, types, shapes (names the field)
+    _check_flags(meta_path, meta)
+    instances = meta["instances"]
+    hw = (meta["height"], meta["width"])
     lm_path = scene_dir / f"{scene_dir.name}.json"
     sample = load_labelme(lm_path, class_map=sorted({i["class"] for i in instances}), load_image=False)
+    if (sample.height, sample.width) != hw:
+        raise DataError(f"{lm_path}: LabelMe size {sample.width}x{sample.height} is not meta.json's "
+                        f"{hw[1]}x{hw[0]}; the files belong to different scenes")  # fmt: skip
     masks = {gid: m for gid, m in zip(sample.group_ids, sample.masks)}
-    rgb = read_rgb(scene_dir / "rgb.png") if with_pixels else None
-    dep = read_depth_m(scene_dir / "depth.png") if (with_pixels and depth) else None
+    rgb = read_rgb(scene_dir / "rgb.png", hw) if with_pixels else None
+    dep = read_depth_m(scene_dir / "depth.png", hw) if (with_pixels and depth) else None
     out = []
     for inst in instances:
         mask = masks.get(inst["group_id"])
@@ -192,7 +205,7 @@ class GraspDataset(Dataset):
         recs: list[TargetRecord] = self.items[i]
         scene_dir = recs[0].scene_dir
         rgb = read_rgb(scene_dir / "rgb.png")
-        d = read_depth_m(scene_dir / "depth.png") if self.depth else None
+        d = read_depth_m(scene_dir / "depth.png", rgb.shape[:2]) if self.depth else None
         lb = letterbox_scene(rgb, s, depth=d, fill=self.fill)
         img, k, (px, py) = lb[:3]
         dep = lb[3] if self.depth else None
@@ -288,6 +301,9 @@ class GraspDataModule(L.LightningDataModule):
                 recs = scene_targets(d, with_pixels=self.form == "crop", depth=self.depth)
             except DataError as err:
                 summ.bad.append(str(err))
+                continue
+            except Exception as err:  # noqa: BLE001 - a reader bug must not stop the other scenes either
+                summ.bad.append(f"{d}: unexpected {type(err).__name__} while reading it ({str(err)[:160]}); please report")
                 continue
             summ.targets += len(recs)
             pos = [r for r in recs if r.positives]

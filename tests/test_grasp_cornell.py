@@ -48,3 +48,32 @@ def test_cornell_datamodule_crops_centred_on_the_rectangles(tmp_path):
     img, mask, grasps, _ = dm.dataset("train").canvas(0)
     assert img.shape == (64, 64, 3) and mask[40, 40] and not mask[0, 0]  # the crop leaves the image top-left
     assert (grasps[0].cx, grasps[0].cy) == (32.0, 32.0)
+
+
+def test_corrupt_items_are_reported_and_the_good_ones_kept(tmp_path):
+    """Regression (reliability suite): binary / UTF-16 rectangle files and a 1x1 image are DataErrors naming the
+    file; rectangles outside the image or degenerate are skipped with a warning; load_split keeps the good items."""
+    from datasets.errors import DataError
+
+    for i in range(10):
+        _write(tmp_path, i, RECT)
+    (tmp_path / "pcd0100cpos.txt").write_bytes(np.random.default_rng(0).bytes(500))
+    cv2.imwrite(str(tmp_path / "pcd0100r.png"), np.full((96, 128, 3), 120, np.uint8))
+    _write(tmp_path, 101, "")
+    (tmp_path / "pcd0101cpos.txt").write_bytes(RECT.encode("utf-16"))
+    _write(tmp_path, 102, RECT, size=(1, 1))
+    _write(tmp_path, 103, RECT.replace("40 ", "5000 "))
+    _write(tmp_path, 104, "10 20\n" * 4)
+    for idx in (100, 101):
+        with pytest.raises(DataError, match=f"pcd0{idx}cpos.txt"):
+            read_cpos(tmp_path / f"pcd0{idx}cpos.txt")
+    for idx, why in ((103, "outside the 128x96 image"), (104, "degenerate")):
+        with pytest.warns(CornellWarning, match=why):
+            assert read_cpos(tmp_path / f"pcd0{idx}cpos.txt", (96, 128)) == []
+    dm = CornellDataModule(str(tmp_path), size=64, num_workers=0)
+    with pytest.warns(CornellWarning):
+        dm.setup()
+    bad = [b for s in dm.summaries.values() for b in s.bad]
+    assert len(bad) == 3 and all(any(f"pcd0{i}" in b for b in bad) for i in (100, 101, 102))
+    assert sum(len(v) for v in dm.items.values()) == 10  # the good items; 103/104 have no positive left
+    assert sum(s.no_positive_targets for s in dm.summaries.values()) == 2

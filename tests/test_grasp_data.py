@@ -155,3 +155,34 @@ def test_letterbox_and_network_input():
     assert np.isnan(d[0, 0]) and d[10, 10] == 0.5
     x = network_input(img, d)
     assert x.shape == (4, 32, 32) and abs(float(x[:3].mean())) < 1e-6 and x[3, 0, 0] == 0
+
+
+def test_corrupt_scenes_are_named_and_the_split_keeps_the_good_ones(tmp_path):
+    """Regression (reliability suite): NaN angles, 8-bit depth, a truncated image are DataErrors naming the
+    file/field, and load_split reports them (count + names) while loading the good scenes unchanged."""
+    import json
+
+    from datasets.errors import DataError
+
+    root = make_grasp_scenes(tmp_path / "set", n=6)
+    good = [scene_targets(root / f"scene_{i:06d}") for i in (0, 1)]
+    meta_path = root / "scene_000002" / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    meta["instances"][0]["grasps"][0]["angle_rad"] = float("nan")
+    meta_path.write_text(json.dumps(meta))
+    rgb = (root / "scene_000003" / "rgb.png").read_bytes()
+    (root / "scene_000003" / "rgb.png").write_bytes(rgb[: len(rgb) // 2])
+    with pytest.raises(DataError, match=r"meta\.json.*angle_rad"):
+        scene_targets(root / "scene_000002")
+    with pytest.raises(DataError, match="scene_000003"):
+        scene_targets(root / "scene_000003")
+    d4 = root / "scene_000004"
+    cv2.imwrite(str(d4 / "depth.png"), np.full((120, 160), 60, np.uint8))
+    with pytest.raises(DataError, match=r"depth\.png.*uint8"):
+        scene_targets(d4, depth=True)
+    items, summ = GraspDataModule(str(root), size=64, num_workers=0).load_split("train")
+    assert len(summ.bad) == 2 and "2 unreadable scene(s)" in summ.line()
+    assert any("scene_000002" in b for b in summ.bad) and any("scene_000003" in b for b in summ.bad)
+    want = [r for recs in good for r in recs if r.positives]
+    assert summ.kept == len(want) and [(r.scene_dir, r.group_id) for r in items] == [(r.scene_dir, r.group_id) for r in want]
+    assert all(np.array_equal(a.patch, b.patch) for a, b in zip(items, want))
