@@ -263,6 +263,15 @@ def test_suite_subset_planner_problems():
     assert row.accepted + row.clear_errors == 12
 
 
+def test_planner_problems_do_not_depend_on_the_process_split():
+    from evaluation.reliability import planner_fuzz
+
+    one = planner_fuzz.run(8, seed=2, dense=201, progress=False, workers=1)
+    two = planner_fuzz.run(8, seed=2, dense=201, progress=False, workers=2)
+    assert (one.cases, one.accepted, one.clear_errors, one.crashes) == (two.cases, two.accepted, two.clear_errors, two.crashes)
+    assert one.notes[1:] == two.notes[1:]  # the same problems per kind and the same PlanningError reasons
+
+
 def test_suite_classifies_outcomes():
     from evaluation.reliability.common import Row, classify, tally
 

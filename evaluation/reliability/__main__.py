@@ -19,6 +19,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 DEFAULTS = {
     "parts": "1,2,3,4,5",
     "planner_problems": 10_000,
+    "planner_workers": 2,  # processes for part 3 (the problems do not depend on it)
     "datagen_scenes": 40,
     "datagen_kills": 20,
     "train_epochs": 3,

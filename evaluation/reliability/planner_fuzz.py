@@ -74,67 +74,98 @@ def dense_violations(traj, limits, tcp_speed_fn, samples: int) -> list[str]:
     return out
 
 
-def run(n: int = 10_000, seed: int = 0, dense: int = 2001, progress: bool = True) -> Row:
+def _run_range(start: int, stop: int, seed: int, dense: int, progress: bool) -> dict:
+    """Problems ``start .. stop-1``; problem i draws from its own generator ``(seed, i)``, so any split of the
+    range over processes plans exactly the same problems."""
     from tqdm import tqdm
 
     from inference.kinematics import UR5
     from inference.planner import check
     from inference.planner.planner import Planner, PlanningError, build_optimiser, load_config
 
-    row = Row("3 planner: random problems")
-    rng = np.random.default_rng(seed)
     cfgs = {name: load_config(name) for name in OPTIMISERS}
     optimisers = {
         name: build_optimiser(name, c.get("swarm"), c.get("improved"), c.get("exact")) for name, c in cfgs.items()
     }
     kin = UR5.with_tool_offset([0.0, 0.0, 0.15])
-    reasons: dict[str, int] = {}
-    per_kind: dict[str, list[int]] = {}
-    times = []
-    t_all = time.perf_counter()
-    for i in tqdm(range(n), desc="planner problems", disable=not progress, mininterval=2):
+    out = {"cases": 0, "clear_errors": 0, "accepted": 0, "crashes": 0, "failures": [], "reasons": {},
+           "per_kind": {}, "times": []}  # fmt: skip
+    for i in tqdm(range(start, stop), desc=f"planner problems {start}-{stop}", disable=not progress, mininterval=2):
+        rng = np.random.default_rng([seed, i])
         name = MIX[i % len(MIX)]
         kind = KINDS[rng.integers(len(KINDS))]
         q, limits = random_problem(rng, kind)
         planner = Planner(optimisers[name], limits, kin, seed=i, max_duration=60.0)
-        row.cases += 1
-        stats = per_kind.setdefault(kind, [0, 0, 0])  # planned, PlanningError, failures
+        out["cases"] += 1
+        stats = out["per_kind"].setdefault(kind, [0, 0, 0])  # planned, PlanningError, failures
         t0 = time.perf_counter()
         try:
             traj = planner.plan(q)
         except PlanningError as e:
-            times.append(time.perf_counter() - t0)
-            row.clear_errors += 1
+            out["times"].append(time.perf_counter() - t0)
+            out["clear_errors"] += 1
             stats[1] += 1
             why = str(e).split(";")[0].split(":")[1].strip()[:60] if ":" in str(e) else str(e)[:60]
             key = "max_duration" if "max_duration" in str(e) else "position" if "position" in str(e) else why
-            reasons[key] = reasons.get(key, 0) + 1
+            out["reasons"][key] = out["reasons"].get(key, 0) + 1
             if not str(e).startswith("planner:"):
-                row.crashes += 1
-                row.failures.append(f"problem {i} ({kind}, {name}): PlanningError without a reason: {e}")
+                out["crashes"] += 1
+                out["failures"].append(f"problem {i} ({kind}, {name}): PlanningError without a reason: {e}")
             continue
         except Exception as e:  # noqa: BLE001
-            row.crashes += 1
+            out["crashes"] += 1
             stats[2] += 1
-            row.failures.append(f"problem {i} ({kind}, {name}): {type(e).__name__}: {e}"[:300])
+            out["failures"].append(f"problem {i} ({kind}, {name}): {type(e).__name__}: {e}"[:300])
             continue
-        times.append(time.perf_counter() - t0)
+        out["times"].append(time.perf_counter() - t0)
         stats[0] += 1
         report = check(traj, limits, planner.tcp)
         bad = report.violations + dense_violations(traj, limits, kin.tcp_speed, dense)
         if bad:
-            row.crashes += 1
+            out["crashes"] += 1
             stats[2] += 1
-            row.failures.append(f"problem {i} ({kind}, {name}, cap {limits.tcp_speed}): limit violation {bad[:3]}")
+            out["failures"].append(f"problem {i} ({kind}, {name}, cap {limits.tcp_speed}): limit violation {bad[:3]}")
         else:
-            row.accepted += 1
+            out["accepted"] += 1
+    return out
+
+
+def run(n: int = 10_000, seed: int = 0, dense: int = 2001, progress: bool = True, workers: int = 1) -> Row:
+    """``n`` random problems, split into ``workers`` processes (the problems do not depend on the split)."""
+    row = Row("3 planner: random problems")
+    t_all = time.perf_counter()
+    workers = max(1, min(int(workers), n))
+    bounds = np.linspace(0, n, workers + 1).astype(int)
+    if workers == 1:
+        parts = [_run_range(0, n, seed, dense, progress)]
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            futures = [pool.submit(_run_range, int(a), int(b), seed, dense, progress and k == 0)
+                       for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))]  # fmt: skip
+            parts = [f.result() for f in futures]
+    reasons: dict[str, int] = {}
+    per_kind: dict[str, list[int]] = {}
+    times: list[float] = []
+    for part in parts:
+        for k in ("cases", "clear_errors", "accepted", "crashes"):
+            setattr(row, k, getattr(row, k) + part[k])
+        row.failures += part["failures"]
+        times += part["times"]
+        for k, v in part["reasons"].items():
+            reasons[k] = reasons.get(k, 0) + v
+        for k, v in part["per_kind"].items():
+            per_kind[k] = [a + b for a, b in zip(per_kind.get(k, [0, 0, 0]), v)]
     row.seconds = time.perf_counter() - t_all
-    t = np.asarray(times) * 1e3
+    t = np.asarray(times) * 1e3 if times else np.zeros(1)
     row.notes.append(
-        f"{n} problems (optimisers in turn {'/'.join(MIX)}; TCP cap on in about half): {row.accepted} planned and "
-        f"passed the exact check and {dense}-point dense sampling, {row.clear_errors} PlanningError; plan() time "
-        f"per problem median {np.median(t):.1f} ms, mean {t.mean():.1f} ms, p99 {np.percentile(t, 99):.1f} ms "
-        f"(whole part incl. checks {1e3 * row.seconds / n:.1f} ms per problem)"
+        f"{n} problems in {workers} process(es) (optimisers in turn {'/'.join(MIX)}; TCP cap on in about half): "
+        f"{row.accepted} planned and passed the exact check and {dense}-point dense sampling, {row.clear_errors} "
+        f"PlanningError; plan() time per problem median {np.median(t):.1f} ms, mean {t.mean():.1f} ms, p99 "
+        f"{np.percentile(t, 99):.1f} ms (whole part incl. checks {1e3 * row.seconds / max(n, 1):.1f} ms wall per "
+        f"problem)"
     )
     row.notes.append(
         "per kind (planned / PlanningError / failed): "

@@ -48,7 +48,8 @@ def part2(work: Path, args: dict) -> list[Row]:
 def part3(work: Path, args: dict) -> list[Row]:
     from evaluation.reliability import planner_fuzz
 
-    return [planner_fuzz.run(int(args["planner_problems"]), seed=int(args["seed"]))]
+    return [planner_fuzz.run(int(args["planner_problems"]), seed=int(args["seed"]),
+                             workers=int(args.get("planner_workers", 1)))]
 
 
 def part4(work: Path, args: dict, data_root: Path | None) -> list[Row]:
