@@ -13,7 +13,6 @@ Each sample is ``image`` (C, S, S) float32 (``datasets.grasp_crop.network_input`
 
 from __future__ import annotations
 
-import hashlib
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +29,7 @@ from datasets.grasp_maps import GraspLabel, render_aga_maps, render_grconv_maps
 from datasets.grasp_transforms import GraspAugConfig, apply_grasp_augment, build_grasp_augment
 from datasets.labelme import load_labelme
 from datasets.scene_io import read_depth_png, read_meta, read_rgb_png
-from datasets.splits import read_split
+from datasets.splits import read_split, split_files_digest
 
 log = logging.getLogger(__name__)
 SPLITS = ("train", "val", "test")
@@ -276,12 +275,8 @@ class GraspDataModule(L.LightningDataModule):
     def data_version(self) -> str:
         if self.root is None:
             return ""
-        h = hashlib.sha256()
-        for f in [self.root / "catalog.yaml", *(self.root / "splits" / f"{s}.txt" for s in SPLITS)]:
-            if f.is_file():
-                h.update(f.read_bytes())
         counts = ",".join(f"{k}={len(v)}" for k, v in self.items.items())
-        return f"{self.root.resolve()}@{h.hexdigest()[:12]} ({self.form}: {counts})"
+        return f"{self.root.resolve()}@{split_files_digest(self.root)} ({self.form}: {counts})"
 
     def _limit(self, split: str) -> int | None:
         lim = self.limit_scenes

@@ -20,7 +20,6 @@ does it when a subset is set) and ``trainer.test`` use the full splits.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import multiprocessing as mp
 import random
@@ -40,6 +39,7 @@ from tqdm import tqdm
 from datasets.errors import DataError
 from datasets.labelme import DEFAULT_CLASS_NAMES, LabelmeWarning, find_labelme_files, load_labelme
 from datasets.seg_transforms import Sample, apply_transform, build_transform, resize_longest
+from datasets.splits import split_files_digest
 
 SPLITS = ("train", "val", "test")
 CACHE_CHOICES = ("ram", "none")
@@ -244,12 +244,8 @@ class SegDataModule(L.LightningDataModule):
         """Dataset root + a hash of its catalog (or of the split lists) + scene counts."""
         if self.root is None:
             return ""
-        h = hashlib.sha256()
-        for f in [self.root / "catalog.yaml", *(self.root / "splits" / f"{s}.txt" for s in SPLITS)]:
-            if f.is_file():
-                h.update(f.read_bytes())
         counts = ",".join(f"{k}={len(v)}" for k, v in self.records.items())
-        return f"{self.root.resolve()}@{h.hexdigest()[:12]} ({counts})"
+        return f"{self.root.resolve()}@{split_files_digest(self.root)} ({counts})"
 
     def setup(self, stage: str | None = None) -> None:
         if self.records:

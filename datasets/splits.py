@@ -9,6 +9,7 @@ on the set of ids, the ratios and the seed: the ids are sorted, then shuffled wi
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import sys
@@ -142,6 +143,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     sizes = ", ".join(f"{name} {len(ids)}" for name, ids in splits.items())
     print(f"wrote {paths['train'].parent}/{{{','.join(splits)}}}.txt: {sizes} (seed {args['seed']})")
     return 0
+
+
+def split_files_digest(root: str | os.PathLike) -> str:
+    """12 hex digits of SHA-256 over the data set's ``catalog.yaml`` and split lists: the data version of a
+    model card (with the root and the counts the data module adds)."""
+    root = Path(root)
+    h = hashlib.sha256()
+    for f in [root / "catalog.yaml", *(root / "splits" / f"{s}.txt" for s in SPLIT_NAMES)]:
+        if f.is_file():
+            h.update(f.read_bytes())
+    return h.hexdigest()[:12]
 
 
 if __name__ == "__main__":

@@ -24,15 +24,15 @@ def _tracked(path: str) -> bool:
 
 
 def part1(work: Path, args: dict) -> list[Row]:
-    from evaluation.reliability import fuzz, readers
+    from evaluation.reliability import catalog_cornell, fuzz, readers
 
     rows = [readers.labelme(work / "labelme")]
     rows.append(fuzz.run_fuzz(int(args["fuzz_examples"]), seed=int(args["seed"])))
     rows += list(readers.models(work / "models"))
     rows += readers.scenes(work / "scenes")
-    rows.append(readers.catalog(work / "catalog"))
+    rows.append(catalog_cornell.catalog(work / "catalog"))
     if _tracked("datasets/cornell.py"):
-        rows.append(readers.cornell(work / "cornell"))
+        rows.append(catalog_cornell.cornell(work / "cornell"))
     else:
         rows.append(Row("1 readers: Cornell grasp files", status="not built",
                         notes=["datasets/cornell.py (helper A) is not in the repository"]))
