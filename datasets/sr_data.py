@@ -3,9 +3,15 @@
 Two sources:
 
 * ``pairs``  -- synthetic scenes ``<root>/scene_XXXXXX/{rgb_lr.png, rgb.png}`` listed by ``<root>/splits/{split}.txt``.
+  ``lr_source=file`` reads the generator's ``rgb_lr.png``; ``lr_source=degrade`` re-makes the LR from ``rgb.png`` at
+  load time with this module's degradation range (``blur_sigma``, ``noise_sigma``, ``clean_fraction``), so a model
+  can be trained on a range that includes the clean image (``experiment=sr_default``).
 * ``folder`` -- ANY folder of images (searched recursively). Each image is the HR; its LR is made once at load time
   by the same degradation as the generator (Gaussian blur -> area downscale by k -> Gaussian noise), seeded per image,
   so validation and test pairs are reproducible. The folder is split 7:2:1 by a seeded permutation.
+
+The degradation of one image is drawn from its own seed: with probability ``clean_fraction`` it is the clean x k
+area downscale (blur 0, noise 0), else blur sigma and noise std are uniform draws from their ranges.
 
 Items are RGB float tensors in [0, 1]; the LightningModule picks the Y channel itself when it works on Y.
 Bad input: files that are not images are skipped and reported in one summary warning; grayscale, 16-bit and
@@ -27,11 +33,12 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from datasets.errors import ConfigError, DataError
-from datasets.splits import make_splits
+from datasets.splits import make_splits, split_files_digest
 
 log = logging.getLogger(__name__)
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"}
+LR_SOURCES = ("file", "degrade")
 
 
 # --------------------------------------------------------------------------- image I/O and degradation
@@ -62,12 +69,18 @@ def _draw(value, rng: np.random.Generator) -> float:
     return float(rng.uniform(low, high))
 
 
-def degrade(hr: np.ndarray, scale: int, blur_sigma, noise_sigma, seed: int) -> np.ndarray:
+def degrade(
+    hr: np.ndarray, scale: int, blur_sigma, noise_sigma, seed: int, clean_fraction: float = 0.0
+) -> np.ndarray:
     """HR uint8 (kH, kW, 3) -> LR uint8 (H, W, 3) as the generator's ``sim_datagen.labels.degrade_lr`` does it:
     Gaussian blur (sigma in HR pixels), area downscale by k, additive Gaussian noise (0..255 units).
-    ``blur_sigma`` / ``noise_sigma`` are floats or [low, high] ranges drawn per image."""
+    ``blur_sigma`` / ``noise_sigma`` are floats or [low, high] ranges drawn per image; with probability
+    ``clean_fraction`` the image gets no blur and no noise (the clean x k downscale)."""
     rng = np.random.default_rng(seed)
+    clean = clean_fraction > 0 and rng.random() < clean_fraction
     sigma, std = _draw(blur_sigma, rng), _draw(noise_sigma, rng)
+    if clean:
+        sigma = std = 0.0
     img = hr
     if sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), sigma)
@@ -123,15 +136,33 @@ def read_split(root: Path, split: str) -> list[Path]:
     return scenes
 
 
+def image_seed(seed: int, name: str) -> int:
+    """The per-image degradation seed: the data seed and the image's name (stable across splits and runs)."""
+    return int(seed) * 1_000_003 + sum(map(ord, name))
+
+
 def load_scene_pairs(
-    root: Path, split: str, scale: int
+    root: Path, split: str, scale: int, degradation: dict | None = None
 ) -> tuple[list[tuple[np.ndarray, np.ndarray]], LoadReport]:
+    """(LR, HR) of the split's scenes: the generator's ``rgb_lr.png``, or with ``degradation`` (keys
+    ``blur_sigma``, ``noise_sigma``, ``clean_fraction``, ``seed``) an LR re-made from ``rgb.png``."""
     report = LoadReport(split)
     pairs = []
     for scene in read_split(root, split):
-        lr, hr = load_rgb(scene / "rgb_lr.png"), load_rgb(scene / "rgb.png")
+        hr = load_rgb(scene / "rgb.png")
+        if degradation is None:
+            lr = load_rgb(scene / "rgb_lr.png")
+        elif hr is None or min(hr.shape[:2]) < scale:
+            lr = None
+        else:
+            d = degradation
+            hr = crop_to_multiple(hr, scale)
+            lr = degrade(
+                hr, scale, d["blur_sigma"], d["noise_sigma"], image_seed(d["seed"], scene.name), d["clean_fraction"]
+            )
         if lr is None or hr is None:
-            report.skipped.append(f"{scene.name} (rgb_lr.png/rgb.png missing or unreadable)")
+            what = "rgb.png" if degradation is not None else "rgb_lr.png/rgb.png"
+            report.skipped.append(f"{scene.name} ({what} missing or unreadable)")
             continue
         if hr.shape[:2] != (lr.shape[0] * scale, lr.shape[1] * scale):
             report.skipped.append(
@@ -243,12 +274,22 @@ class SRDataModule(L.LightningDataModule):
         noise_sigma=(1.0, 4.0),
         max_val_images: int | None = None,
         seed: int = 0,
+        lr_source: str = "file",
+        clean_fraction: float = 0.0,
     ):
         super().__init__()
         if source not in ("pairs", "folder"):
             raise ConfigError(
                 f"data.source={source!r}: use 'pairs' (synthetic scenes) or 'folder' (any images)"
             )
+        if lr_source not in LR_SOURCES:
+            raise ConfigError(
+                f"data.lr_source={lr_source!r}: use 'file' (the generator's rgb_lr.png) or 'degrade' (re-made "
+                "from rgb.png with data.blur_sigma / data.noise_sigma / data.clean_fraction)"
+            )
+        if not 0.0 <= float(clean_fraction) <= 1.0:
+            raise ConfigError(f"data.clean_fraction={clean_fraction}: must be in [0, 1]")
+        self.lr_source, self.clean_fraction = lr_source, float(clean_fraction)
         if int(scale) < 2:
             raise ConfigError(f"data.scale={scale}: the upscaling factor must be an integer >= 2")
         self.root, self.source, self.scale = Path(root), source, int(scale)
@@ -274,12 +315,28 @@ class SRDataModule(L.LightningDataModule):
                     if (self.root / "splits" / f"{split}.txt").exists()
                     else "-"
                 )
-            detail = "pairs"
+            detail = f"pairs@{split_files_digest(self.root)}"
+            if self.lr_source == "degrade":
+                detail += f", LR re-made: {self.degradation_text}"
         else:
             images, _ = list_folder_images(self.root)
             sizes = [str(len(v)) for v in split_folder(images, self.root, self.seed).values()]
-            detail = f"folder, degraded blur={self.blur_sigma} noise={self.noise_sigma}"
+            detail = f"folder, degraded {self.degradation_text}"
         return f"{self.root.parent.name}/{self.root.name} ({detail}; splits train/val/test {'/'.join(sizes)})"
+
+    @property
+    def degradation_text(self) -> str:
+        text = f"blur={self.blur_sigma} noise={self.noise_sigma}"
+        return text + (f" clean_fraction={self.clean_fraction}" if self.clean_fraction else "")
+
+    @property
+    def degradation(self) -> dict:
+        return {
+            "blur_sigma": self.blur_sigma,
+            "noise_sigma": self.noise_sigma,
+            "clean_fraction": self.clean_fraction,
+            "seed": self.seed,
+        }
 
     def load_split(self, split: str) -> list[tuple[np.ndarray, np.ndarray]]:
         if not self.root.is_dir():
@@ -287,7 +344,8 @@ class SRDataModule(L.LightningDataModule):
                 f"data.root={self.root} is not a folder; generate data (python -m sim_datagen) or point it at images"
             )
         if self.source == "pairs":
-            pairs, report = load_scene_pairs(self.root, split, self.scale)
+            degradation = self.degradation if self.lr_source == "degrade" else None
+            pairs, report = load_scene_pairs(self.root, split, self.scale, degradation)
         else:
             pairs, report = self._load_folder_split(split)
         report.padded = (
@@ -310,8 +368,9 @@ class SRDataModule(L.LightningDataModule):
                 report.skipped.append(str(path.relative_to(self.root)))
                 continue
             hr = crop_to_multiple(hr, self.scale)
-            seed = self.seed * 1_000_003 + sum(map(ord, str(path.relative_to(self.root))))
-            pairs.append((degrade(hr, self.scale, self.blur_sigma, self.noise_sigma, seed), hr))
+            seed = image_seed(self.seed, str(path.relative_to(self.root)))
+            lr = degrade(hr, self.scale, self.blur_sigma, self.noise_sigma, seed, self.clean_fraction)
+            pairs.append((lr, hr))
         return pairs, report
 
     def setup(self, stage: str | None = None) -> None:

@@ -25,6 +25,9 @@ def main(cfg: DictConfig) -> None:
         torch.set_num_threads(int(cfg.torch_threads))
     module = importlib.import_module(f"evaluation.reports.{cfg.report.module}")
     try:
+        from sim_datagen.default_set import ensure_report_data
+
+        ensure_report_data(cfg.report)  # a missing default data_root is generated (report.*.auto_generate)
         path = module.run(cfg)
     except (DataError, ConfigError, FileNotFoundError, PlanningError, IKError) as err:
         if os.environ.get("HYDRA_FULL_ERROR") == "1":

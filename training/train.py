@@ -19,6 +19,9 @@ def train(cfg: DictConfig) -> dict:
     if cfg.get("torch_threads"):
         torch.set_num_threads(int(cfg.torch_threads))
     L.seed_everything(cfg.seed, workers=True)
+    from sim_datagen.default_set import prepare_data_config
+
+    prepare_data_config(cfg.data)  # the default synthetic set is generated when missing; drops data.auto_generate
     datamodule = hydra.utils.instantiate(cfg.data)
     model = hydra.utils.instantiate(cfg.model, _recursive_=False)
     callbacks = _instantiate_all(cfg.get("callbacks"))

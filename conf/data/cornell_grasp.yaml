@@ -7,4 +7,5 @@ defaults:
 
 _target_: datasets.cornell.CornellDataModule
 root: ${paths.data_dir}/cornell
+auto_generate: null      # Cornell data you bring: never generated
 split_seed: 0

@@ -5,3 +5,4 @@ defaults:
   - _self_
 
 root: null               # required: the folder of LabelMe JSON files
+auto_generate: null      # your data: never generated

@@ -5,6 +5,7 @@ defaults:
   - _self_
 
 root: ${paths.data_dir}/images
+auto_generate: null      # your images: never generated
 source: folder
 blur_sigma: [0.5, 1.2]   # Gaussian blur sigma (HR pixels), drawn per image; generator default
 noise_sigma: [1.0, 4.0]  # additive Gaussian noise std on the LR, 0..255 units, drawn per image

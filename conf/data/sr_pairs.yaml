@@ -1,6 +1,7 @@
 # Synthetic LR/HR scene pairs: <root>/scene_XXXXXX/{rgb_lr.png, rgb.png}, split files <root>/splits/{train,val,test}.txt
 _target_: datasets.sr_data.SRDataModule
-root: ${paths.data_dir}/synth/v1
+root: ${paths.synth_default.root}
+auto_generate: ${paths.synth_default}   # missing default root -> generated on first use; null: never
 source: pairs
 scale: ${model.scale}
 patch_size: 48           # LR patch side; HR patch = scale * 48
@@ -8,7 +9,10 @@ patches_per_image: 16    # random patches drawn from each training image per epo
 batch_size: 16
 num_workers: 0
 augment: true            # flips + rot90 (albumentations), the same for LR and HR
-blur_sigma: [0.5, 1.2]   # only used by source=folder (as conf/datagen.yaml lowres)
+lr_source: file          # file: the generator's rgb_lr.png | degrade: LR re-made from rgb.png at load time with
+                         # the range below (experiment=sr_default trains on a range that includes the clean image)
+blur_sigma: [0.5, 1.2]   # source=folder or lr_source=degrade (default: as conf/datagen.yaml lowres)
 noise_sigma: [1.0, 4.0]
+clean_fraction: 0.0      # probability of the clean x k downscale (blur 0, noise 0) per image
 max_val_images: null
 seed: ${seed}

@@ -1,7 +1,8 @@
 # Grasp samples from the generator's scenes: <root>/<scene>/{rgb.png, depth.png, meta.json, <scene>.json},
 # <root>/splits/{train,val,test}.txt. Positives: grasps that are on_top and collision_free.
 _target_: datasets.grasp_data.GraspDataModule
-root: ${paths.data_dir}/synth/v2
+root: ${paths.synth_default.root}
+auto_generate: ${paths.synth_default}   # missing default root -> generated on first use; null: never
 form: crop               # crop: the paper's isolated-target 320x320 crop | scene: the letterboxed full frame
 size: 320
 fill: 0                  # value of every pixel outside the target's mask (and of the padding)

@@ -1,6 +1,7 @@
 # Synthetic scenes: <root>/<scene_id>/{rgb.png, <scene_id>.json (LabelMe)}, <root>/splits/{train,val,test}.txt
 _target_: datasets.seg_data.SegDataModule
-root: ${paths.data_dir}/synth/v1
+root: ${paths.synth_default.root}
+auto_generate: ${paths.synth_default}   # missing default root -> generated on first use; null: never
 classes: null            # null: the catalog's 10 short names (datasets.labelme.DEFAULT_CLASS_NAMES)
 imgsz: 640               # square letterbox side, a multiple of 32
 batch_size: 16

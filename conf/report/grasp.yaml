@@ -2,7 +2,8 @@
 #   [report.study.enabled=true] [report.physical.max_targets=300]
 # checkpoint: a grasp .ckpt (exported into the report folder) or an exported .onnx with its card.
 module: grasp
-data_root: ${paths.data_dir}/synth/v2
+data_root: ${paths.synth_default.root}
+auto_generate: ${paths.synth_default}   # missing default data_root -> generated on first use; null: never
 split: test
 limit_scenes: null          # score only the first N test scenes
 threads: 2                  # onnxruntime intra-op threads (the fps target is for 2)

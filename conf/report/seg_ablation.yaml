@@ -18,7 +18,8 @@ quick: false                          # true: quick_budget instead, a CPU smoke 
 quick_budget: [experiment=seg_smoke, trainer.max_epochs=2, data.limit_scenes=16]
 runs_from: null                       # a folder of finished Hydra runs to score instead of training
 eval:                                 # how each best checkpoint is scored (as report=segmentation)
-  data_root: ${paths.data_dir}/synth/v2
+  data_root: ${paths.synth_default.root}
+  auto_generate: ${paths.synth_default}   # missing default data_root -> generated on first use; null: never
   split: test
   val_fraction: 0.2
   test_fraction: 0.1

@@ -2,7 +2,8 @@
 # Mask mAP50 / mAP50-95 per class (pycocotools), P and R, in the layout of the paper's Tables 1-2.
 module: segmentation
 models: null              # more models (rows) besides `checkpoint`, e.g. [models/yolov5_seg.onnx]
-data_root: ${paths.data_dir}/synth/v1   # synthetic scenes or a user's LabelMe folder
+data_root: ${paths.synth_default.root}   # synthetic scenes or a user's LabelMe folder
+auto_generate: ${paths.synth_default}   # missing default data_root -> generated on first use; null: never
 split: test
 val_fraction: 0.2         # only for a folder without splits/ (seeded shuffle, as datasets.seg_data)
 test_fraction: 0.1

@@ -4,7 +4,8 @@ module: super_resolution
 improved: null              # the improved SRCNN; `checkpoint=` is used when this is null
 original: null              # the original SRCNN baseline (optional)
 segmenter: null             # optional: models/yolo_easb.onnx -> downstream mask mAP50, bicubic vs SR input
-data_root: ${paths.data_dir}/synth/v1
+data_root: ${paths.synth_default.root}
+auto_generate: ${paths.synth_default}   # missing default data_root -> generated on first use; null: never
 source: pairs               # pairs (synthetic scenes) | folder (any images, degraded like the generator)
 split: test
 max_images: null
