@@ -148,3 +148,50 @@ def test_empty_folder_is_one_clear_error(tmp_path):
     (tmp_path / "readme.md").write_text("nothing here")
     with pytest.raises(DataError, match="no usable"):
         SRDataModule(str(tmp_path), source="folder").setup("fit")
+
+
+def test_lr_remade_from_hr_over_a_range_with_the_clean_image(tmp_path):
+    """lr_source=degrade (experiment=sr_default): the LR is re-made from rgb.png, seeded per image; clean_fraction
+    of the images are the clean x2 area downscale, the others blurred and noisy."""
+    _make_scenes(tmp_path, n=5)
+
+    def pairs(**kw):
+        dm = SRDataModule(str(tmp_path), source="pairs", patch_size=16, lr_source="degrade", seed=3, **kw)
+        dm.setup("fit")
+        return dm, dm.pairs["train"] + dm.pairs["val"]
+
+    def is_clean(lr, hr):
+        return np.array_equal(
+            lr, cv2.resize(hr, (hr.shape[1] // 2, hr.shape[0] // 2), interpolation=cv2.INTER_AREA)
+        )
+
+    dm, all_clean = pairs(blur_sigma=(0.0, 1.2), noise_sigma=(0.0, 4.0), clean_fraction=1.0)
+    assert all(is_clean(lr, hr) for lr, hr in all_clean)
+    assert "clean_fraction=1.0" in dm.data_version and "LR re-made" in dm.data_version
+    _, never_clean = pairs(blur_sigma=(0.5, 1.2), noise_sigma=(1.0, 4.0), clean_fraction=0.0)
+    assert not any(is_clean(lr, hr) for lr, hr in never_clean)
+    from_file = [load_rgb(tmp_path / f"scene_{i:06d}" / "rgb_lr.png") for i in range(4)]
+    assert not any(np.array_equal(a, lr) for a, (lr, _) in zip(from_file, never_clean))
+    _, again = pairs(blur_sigma=(0.5, 1.2), noise_sigma=(1.0, 4.0), clean_fraction=0.0)
+    assert all(np.array_equal(a[0], b[0]) for a, b in zip(never_clean, again))  # reproducible
+
+
+def test_degrade_clean_fraction_draws_per_image():
+    hr = _scene_image(64, 64, 0)
+    clean = cv2.resize(hr, (32, 32), interpolation=cv2.INTER_AREA)
+    flags = [
+        np.array_equal(degrade(hr, 2, (0.5, 1.2), (1.0, 4.0), seed=s, clean_fraction=0.3), clean)
+        for s in range(200)
+    ]
+    assert 0.2 < np.mean(flags) < 0.4
+    # clean_fraction=0 keeps the old draws: the same LR as before the option existed
+    assert np.array_equal(
+        degrade(hr, 2, (0.5, 1.2), (1.0, 4.0), seed=7), degrade(hr, 2, (0.5, 1.2), (1.0, 4.0), 7, 0.0)
+    )
+
+
+def test_bad_lr_source_and_clean_fraction_name_the_key(tmp_path):
+    with pytest.raises(ConfigError, match="data.lr_source"):
+        SRDataModule(str(tmp_path), lr_source="rgb_lr")
+    with pytest.raises(ConfigError, match="data.clean_fraction"):
+        SRDataModule(str(tmp_path), lr_source="degrade", clean_fraction=1.5)
