@@ -77,3 +77,76 @@ def test_psnr_ssim_on_y_with_border_crop():
     assert np.isinf(psnr_ssim_y(noisy, hr, 2)[0])
     worse = np.clip(hr.astype(int) + rng.integers(-20, 21, hr.shape), 0, 255).astype(np.uint8)
     assert 20 < psnr_ssim_y(worse, hr, 2)[0] < 35
+
+
+def test_natural_photos_gain_and_worse_count():
+    """score_photos against bicubic: bicubic itself gains 0 and is never worse; a blurred, dimmed bicubic is worse
+    on every photo; the clean degradation is the exact area downscale."""
+    import cv2
+
+    from evaluation.reports.sr_natural import load_photos, score_photos
+
+    photos = [(n, im[:96, :128]) for n, im in load_photos(["chelsea", "camera"])]
+    assert all(im.shape == (96, 128, 3) and im.dtype == np.uint8 for _, im in photos)
+
+    def bicubic(lr):
+        return cv2.resize(lr, (lr.shape[1] * 2, lr.shape[0] * 2), interpolation=cv2.INTER_CUBIC)
+
+    seen = []
+    methods = {
+        "same": bicubic,
+        "blurred": lambda lr: cv2.GaussianBlur(bicubic(lr), (0, 0), 2.0) // 2 + 60,  # blurred and dimmed
+        "spy": lambda lr: seen.append(lr) or bicubic(lr),
+    }
+    degradations = {"generator": {"blur_sigma": [0.5, 1.2], "noise_sigma": [1.0, 4.0]}, "clean": {}}
+    res = score_photos(methods, photos, degradations, scale=2)
+    for d in degradations:
+        m = res[d]["methods"]
+        assert m["same"]["psnr_gain"] == pytest.approx(0.0) and m["same"]["worse"] == 0
+        assert m["blurred"]["psnr_gain"] < 0 and m["blurred"]["worse"] == 2 and res[d]["n"] == 2
+        assert set(m["blurred"]["per_photo_gain"]) == {"chelsea", "camera"}
+    clean_lr = seen[len(photos) :]  # the second degradation's LR inputs
+    area = cv2.resize(photos[0][1], (64, 48), interpolation=cv2.INTER_AREA)
+    assert np.array_equal(clean_lr[0], area) and not np.array_equal(seen[0], area)
+
+
+def test_natural_photo_config_errors_name_the_key(tmp_path):
+    from datasets.errors import ConfigError, DataError
+    from evaluation.reports.sr_natural import load_photos
+
+    with pytest.raises(ConfigError, match="report.natural.images"):
+        load_photos(["lena"])
+    with pytest.raises(DataError, match="report.natural.folder"):
+        load_photos(None, str(tmp_path / "nowhere"))
+
+
+def test_report_with_natural_photos_prints_both_degradations(tmp_path, capsys):
+    data = tmp_path / "data"
+    _make_scenes(data)
+    improved = _export(tmp_path, "srcnn", "training.models.srcnn.ImprovedSRCNN", d=8, s=4, m=1)
+    cfg = OmegaConf.create(
+        {
+            "checkpoint": str(improved),
+            "seed": 0,
+            "report_dir": str(tmp_path / "out"),
+            "report": {
+                "module": "super_resolution", "improved": None, "original": None, "segmenter": None,
+                "data_root": str(data), "source": "pairs", "split": "test", "max_images": None, "threads": 1,
+                "runtime_lr_size": [64, 48], "runtime_repeats": 1, "figure_images": 1, "crop_size": 32,
+                "synthetic_target_db": 3.0,
+                "natural": {
+                    "enabled": True, "images": ["chelsea"], "folder": None,
+                    "degradations": {"generator": {"blur_sigma": [0.5, 1.2], "noise_sigma": [1.0, 4.0]},
+                                     "clean": {"blur_sigma": 0.0, "noise_sigma": 0.0}},
+                },
+            },
+        }
+    )  # fmt: skip
+    text = report.run(cfg).read_text()
+    assert "## Natural photographs" in text and "### `generator`" in text and "### `clean`" in text
+    assert "on the synthetic test split" in text and "`clean` degradation" in text
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    nat = metrics["natural"]
+    assert set(nat) == {"generator", "clean"} and nat["clean"]["methods"]["Improved SRCNN"]["worse"] in (0, 1)
+    out = capsys.readouterr().out
+    assert "natural photos, generator: Improved SRCNN" in out and "natural photos, clean:" in out

@@ -7,7 +7,10 @@ threads), a Markdown table, a crop figure and ``metrics.json`` in ``cfg.report_d
 
 A model is an ``.onnx`` (card beside it) or a ``.ckpt`` (exported into ``report_dir/models`` first).
 Optional: with ``report.segmenter=models/yolo_easb.onnx`` the downstream mask mAP50 of the segmenter on the LR
-image upscaled bicubically vs by each SR model (and on the true HR image for reference).
+image upscaled bicubically vs by each SR model (and on the true HR image for reference). With
+``report.natural.enabled=true`` also natural photographs under the generator's degradation and a clean x k downscale
+(``evaluation.reports.sr_natural``), and the targets: beat bicubic under both, keep ``report.synthetic_target_db``
+on the synthetic split.
 """
 
 from __future__ import annotations
@@ -285,8 +288,28 @@ def run(cfg) -> Path:
                 f"- improved faster than the original SRCNN: {speed:.2f}x less CPU per frame -> "
                 f"{'met' if speed > 1 else 'NOT met'}"
             )
+    natural = None
+    natural_cfg = rc.get("natural") or {}
+    if natural_cfg.get("enabled"):
+        from omegaconf import OmegaConf
+
+        from evaluation.reports.sr_natural import load_photos, natural_checks, natural_section, score_photos
+
+        photos = load_photos(natural_cfg.get("images"), natural_cfg.get("folder"))
+        degradations = OmegaConf.to_container(natural_cfg.degradations, resolve=True)
+        natural = score_photos(methods, photos, degradations, scale, seed=int(cfg.seed))
+        if "Improved SRCNN" in summary:
+            gain = summary["Improved SRCNN"]["psnr"] - base
+            floor = float(rc.get("synthetic_target_db", 3.0))
+            checks.append(
+                f"- improved keeps >= {floor} dB over bicubic on the synthetic {rc.split} split: {gain:+.2f} dB -> "
+                f"{'met' if gain >= floor else 'NOT met'}"
+            )
+        checks += natural_checks(natural)
     lines += checks or ["- (the improved model was not given)"]
     lines += ["", f"![crops]({figure.name})", ""]
+    if natural is not None:
+        lines += natural_section(natural, [n for n, _ in photos])
     lines += segmentation_section(rc, methods, scale)
 
     metrics = {
@@ -296,6 +319,7 @@ def run(cfg) -> Path:
         "split": rc.split,
         "n_images": len(pairs),
         "load": [load_before, load_after],
+        "natural": natural,
     }
     for name, text in (
         ("metrics.json", json.dumps(metrics, indent=2)),
@@ -305,4 +329,14 @@ def run(cfg) -> Path:
         tmp.write_text(text)
         os.replace(tmp, out_dir / name)
     print("\n".join(lines[: 6 + len(summary)] + [""] + checks))
+    if natural is not None:
+        for dname, r in natural.items():
+            print(
+                f"natural photos, {dname}: "
+                + "; ".join(
+                    f"{m} {s['psnr_gain']:+.2f} dB / SSIM {s['ssim_gain']:+.4f} ({s['worse']} of {r['n']} worse)"
+                    for m, s in r["methods"].items()
+                    if m != "Bicubic"
+                )
+            )
     return out_dir / "report.md"
