@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test lint install gpu-install clean bench reliability
+.PHONY: demo test lint install gpu-install clean bench reliability weights
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -39,9 +39,10 @@ demo: $(STAMP)
 	$(BIN)/python -m sim_datagen out=$(DEMO_OUT) n_scenes=8 seed=0 preview=8
 	@echo "demo: contact sheet $(DEMO_OUT)/contact_sheet.png, rerun recording $(DEMO_OUT)/preview.rrd (open with: rerun $(DEMO_OUT)/preview.rrd)"
 	@rm -rf $(DEMO_RUN); \
-	if [ -f models/yolo_easb.json ] && [ -f models/iaffga.json ]; then P=learned; else P=oracle; fi; \
-	if [ -f models/srcnn.json ]; then S=paper; else S=no_sr; fi; \
-	echo "demo: one pick-and-place episode on a 10-drug pile, perception=$$P (learned needs models/yolo_easb.json + models/iaffga.json)"; \
+	if D=$$($(BIN)/python -m inference.model_dir segmenter,grasp,sr); then P=learned; S=paper; \
+	elif D=$$($(BIN)/python -m inference.model_dir segmenter,grasp); then P=learned; S=no_sr; \
+	else P=oracle; S=no_sr; D="none (neither models/ nor weights/ holds yolo_easb.json + iaffga.json)"; fi; \
+	echo "demo: one pick-and-place episode on a 10-drug pile, perception=$$P pipeline=$$S, models from $$D"; \
 	$(BIN)/python -m inference perception=$$P pipeline=$$S episodes=1 n_drugs=10 seed=0 strip=true progress=false out=$(DEMO_RUN)
 
 bench: $(STAMP)
@@ -52,6 +53,12 @@ bench: $(STAMP)
 RELIABILITY_ARGS ?=
 reliability: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m evaluation.reliability $(RELIABILITY_ARGS)
+
+# The shipped default models (issue 12): fresh data, the CPU recipes of SRCNN / YOLO-EASB / IAFFGA-Net, export,
+# fp16 above 40 MB, into weights/. Hours of CPU, resumable; WEIGHTS_ARGS=--dry-run prints the commands.
+WEIGHTS_ARGS ?=
+weights: $(STAMP)
+	$(BIN)/python scripts/make_weights.py $(WEIGHTS_ARGS)
 
 clean:
 	rm -rf outputs multirun .pytest_cache .ruff_cache

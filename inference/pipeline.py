@@ -145,7 +145,7 @@ class Pipeline:
     # -- models -------------------------------------------------------------------------------------
     def _load_models(self, cfg) -> None:
         models = cfg.get("models") or {}
-        root = Path(models.get("dir", "models"))
+        root = Path(models.get("dir") or "models")  # build_pipeline resolves null (inference.model_dir)
         threads = int(models.get("threads", 2))
         seg_card, grasp_card = _card(root, models.get("segmenter")), _card(root, models.get("grasp"))
         sr_card = _card(root, models.get("sr"))

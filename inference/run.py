@@ -17,6 +17,7 @@ from sim_datagen.catalog import load_catalog
 from .cell_layout import load_layout
 from .episode import EpisodeRunner
 from .faults import FaultInjector
+from .model_dir import required_cards, resolve_models_dir
 from .motion import MotionParams, MotionPlanner
 from .orders import Order
 from .pipeline import Pipeline
@@ -78,7 +79,12 @@ def build_pipeline(cfg: DictConfig, cell, layout, faults_seed: int = 0) -> Pipel
     pcfg = OmegaConf.to_container(cfg.pipeline, resolve=True)
     pcfg["perception"] = str(cfg.perception)
     pcfg.setdefault("grasp", {})["tray_size_m"] = list(cfg.sim.tray_size_m)  # the workspace the fingers must stay in
-    return Pipeline(
+    models_dir = None
+    if pcfg["perception"] == "learned":  # pipeline.models.dir, else models/ when it holds the cards, else weights/
+        models = pcfg.setdefault("models", {})
+        models_dir = resolve_models_dir(models.get("dir"), required_cards(pcfg))
+        models["dir"] = str(models_dir.path)
+    pipe = Pipeline(
         pcfg,
         cell.camera,
         cell.robot,
@@ -87,6 +93,8 @@ def build_pipeline(cfg: DictConfig, cell, layout, faults_seed: int = 0) -> Pipel
         ground_truth=cell.ground_truth,
         faults=faults if faults.active else None,
     )
+    pipe.models_dir = models_dir
+    return pipe
 
 
 def build(cfg: DictConfig, faults_seed: int = 0):
@@ -122,6 +130,8 @@ def run(cfg: DictConfig) -> Path:
         raise ConfigError(f"perception: {cfg.perception!r} is not one of oracle, learned")
     Order.parse(cfg.order, [s.short for s in load_catalog(cfg.sim.get("catalog"))])  # a bad order fails now
     cell, pipe, layout = build(cfg, faults_seed=int(cfg.seed))
+    if getattr(pipe, "models_dir", None) is not None:
+        print(f"models: {pipe.models_dir.describe()}")
     attempts, episodes = JsonLines(out / "attempts.jsonl"), JsonLines(out / "episodes.jsonl")
 
     def recorder(seed: int):

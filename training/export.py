@@ -109,6 +109,10 @@ def export(
     name = name or getattr(module, "export_name", type(module).__name__.lower())
     card = module.export_onnx(out, name)
     card.setdefault("checkpoint", str(checkpoint))
+    from training.provenance import provenance
+
+    for key, value in provenance(checkpoint).items():  # git commit; recipe command + test metrics of its run
+        card.setdefault(key, value)
     tmp = out / f".{name}.json.tmp"
     tmp.write_text(json.dumps(card, indent=2))
     os.replace(tmp, out / f"{name}.json")

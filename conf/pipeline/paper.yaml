@@ -35,7 +35,7 @@ motion:
   slot_pitch_m: 0.06          # release points spread over the box (inference.motion.PLACE_SLOTS)
   via_height_m: 0.20
 models:
-  dir: models
+  dir: null                   # null: models/ when it holds these cards, else the shipped weights/ (inference/model_dir.py)
   segmenter: yolo_easb.json   # model cards written by python -m training.export
   grasp: iaffga.json
   sr: srcnn.json
