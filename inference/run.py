@@ -83,6 +83,12 @@ def build_pipeline(cfg: DictConfig, cell, layout, faults_seed: int = 0) -> Pipel
     if pcfg["perception"] == "learned":  # pipeline.models.dir, else models/ when it holds the cards, else weights/
         models = pcfg.setdefault("models", {})
         models_dir = resolve_models_dir(models.get("dir"), required_cards(pcfg))
+        if models_dir.source == "none":
+            raise ConfigError(
+                f"perception=learned: neither models/ nor the shipped weights/ holds {required_cards(pcfg)}; export "
+                "yours with `python -m training.export checkpoint=... out=models/`, build weights/ with `make weights`, "
+                "pass pipeline.models.dir=..., or run with perception=oracle"
+            )
         models["dir"] = str(models_dir.path)
     pipe = Pipeline(
         pcfg,

@@ -174,8 +174,8 @@ def test_inference_takes_the_shipped_folder_when_models_is_empty(tmp_path, monke
     cfg = load_config(["perception=learned", "pipeline=grasp_only"])
     if (SHIPPED_DIR / "iaffga.json").is_file():
         assert build_pipeline(cfg, cell, cell.layout).models_dir.source == "weights"
-    else:  # weights/ not committed yet: the error names the folder a user exports to
-        with pytest.raises(ValueError, match=r"models.grasp \(models/iaffga.json\)"):
+    else:  # weights/ not committed yet: one error naming both folders and what to do
+        with pytest.raises(ValueError, match=r"neither models/ nor the shipped weights/ holds \['iaffga.json'\]"):
             build_pipeline(cfg, cell, cell.layout)
 
 
