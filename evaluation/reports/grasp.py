@@ -60,9 +60,10 @@ class SceneTargets:
     targets: list[Target] = field(default_factory=list)
 
 
-def iter_scenes(root: Path, split: str, limit: int | None = None):
-    """Yield the scenes of a split with their targets (every instance with a visible mask)."""
-    ids = read_split(root, split)[: limit or None]
+def iter_scenes(root: Path, split: str, limit: int | None = None, ids: list[str] | None = None):
+    """Yield the scenes of a split (or of the scene ``ids`` given) with their targets (every instance with a
+    visible mask)."""
+    ids = read_split(root, split)[: limit or None] if ids is None else ids
     for sid in ids:
         d = root / sid
         meta = json.loads((d / "meta.json").read_text())

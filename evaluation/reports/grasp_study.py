@@ -44,7 +44,7 @@ def score_run(cfg: DictConfig, ckpt: Path, run_dir: Path, root: Path) -> dict:
 
 def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
     from datasets.grasp_data import GraspDataModule
-    from evaluation.reports.seg_ablation import best_checkpoint, train_run
+    from evaluation.reports.seg_ablation import best_checkpoint, resume_override, train_run
 
     GraspDataModule.keep_loaded = True  # every run trains on the same scenes: load them once
     st = cfg.report.study
@@ -64,7 +64,8 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
                 print(f"== training {model} seed {seed} -> {run_dir}")
                 threads = [f"torch_threads={cfg.torch_threads}"] if cfg.get("torch_threads") else []
                 t0 = time.time()
-                overrides = [f"model={model}", *budget, f"data.root={root}", *threads, f"seed={seed}", "test=false"]
+                overrides = [f"model={model}", *budget, f"data.root={root}", *threads, f"seed={seed}", "test=false",
+                             *resume_override(run_dir)]  # a killed run resumes from its last.ckpt
                 ckpt = train_run(overrides, run_dir)
                 info = {"checkpoint": str(ckpt), "train_min": (time.time() - t0) / 60, "overrides": overrides,
                         "uptime_after": uptime()}  # fmt: skip

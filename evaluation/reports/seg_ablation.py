@@ -8,7 +8,7 @@ the per-class mAP50 table in the paper's layout. Whether the paper's ordering ho
 numbers, never assumed.
 
 Finished runs are reused: ``<report_dir>/runs/<variant>_s<seed>/eval.json`` marks a scored run (rerunning with
-the same ``report_dir`` resumes), and ``report.runs_from`` scores the runs of a Hydra multirun folder
+the same ``report_dir`` resumes; a run killed mid-training resumes from its ``checkpoints/last.ckpt``), and ``report.runs_from`` scores the runs of a Hydra multirun folder
 (``python -m training -m model=yolo_easb model.net.spp=sppf,e_a_sppfcspc model.net.neck=fpn_pan,bifpnc seed=0,1``)
 without training anything.
 """
@@ -99,6 +99,15 @@ def train_run(overrides: list[str], run_dir: Path) -> Path:
         if previous is not None:
             HydraConfig.instance().set_config(previous)
     return best_checkpoint(run_dir)
+
+
+def resume_override(run_dir: Path) -> list[str]:
+    """``ckpt_path=<run_dir>/checkpoints/last.ckpt`` when a killed run left one (the run resumes), else []."""
+    last = run_dir / "checkpoints" / "last.ckpt"
+    if last.is_file():
+        print(f"   resuming from {last}")
+        return [f"ckpt_path={last}"]
+    return []
 
 
 def finished_runs(folder: Path) -> list[tuple[str, int, Path]]:
@@ -271,8 +280,9 @@ def run(cfg: DictConfig) -> Path:
                     print(f"== training {name} seed {seed} -> {run_dir}")
                     same_data = [f"data.root={rc.eval.data_root}"]  # train on the data set that is scored
                     threads = [f"torch_threads={cfg.torch_threads}"] if cfg.get("torch_threads") else []
+                    resume = resume_override(run_dir)
                     ckpt = train_run(
-                        [*map(str, overrides), *budget, *same_data, *threads, f"seed={seed}", "test=false"],
+                        [*map(str, overrides), *budget, *same_data, *threads, f"seed={seed}", "test=false", *resume],
                         run_dir,
                     )
                 else:

@@ -1,0 +1,314 @@
+"""``python -m evaluation report=framework`` -- the paper's Table 4: the multi-stage framework per frame.
+
+Each row is a pipeline of ``conf/pipeline/`` run by ``inference.pipeline.Pipeline`` itself (the stages
+``python -m inference`` deploys: super-resolution, YOLO-EASB, the grasp score selection, IAFFGA-Net on the
+isolated target crop or the letterboxed scene, the 3-D pose and the tray-wall check) on every test scene, fed by
+a camera that replays the scene's rgb.png / depth.png / meta.json camera:
+
+- ``grasp_only``: IAFFGA alone on the letterboxed full scene (the detector's best grasp);
+- ``no_sr``: YOLO-EASB -> selection -> target crop -> IAFFGA;
+- ``paper``: SRCNN on the whole frame (the x2-downscaled stream -> 640x480) -> YOLO-EASB -> ... (the paper's);
+- ``sr_crop``: segmentation on the bicubic frame; SRCNN on the target's low-res crop.
+
+**Accuracy** (``judge_pick``): the pipeline's chosen grasp on its chosen target is correct when the rectangle
+metric (``evaluation.grasp_metrics.rectangle_correct``: angle <= 30 deg, IoU > 0.25) accepts it against the
+positive rectangles of the drug the target is: the ground-truth drug whose visible mask has the largest IoU with
+the selected mask (>= ``match_iou``), or, with segmentation off, the drug under the grasp centre. A frame without
+a grasp, a selected mask that is no drug, or a drug with no positive rectangle counts as a miss; the denominator
+is every test scene. **Time per frame**: wall ms per stage (median / p95) on ``threads`` onnxruntime threads.
+
+Per-scene results are cached in ``<report_dir>/<pipeline>.jsonl``: a re-run resumes.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from datasets.errors import ConfigError, DataError
+from datasets.grasp_data import read_depth_m
+from datasets.splits import read_split
+from evaluation.grasp_metrics import rectangle_correct
+from evaluation.reports.grasp import as_rect, iter_scenes, write_atomic
+
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+STAGES = ("sr", "segmentation", "selection", "grasp", "pose")
+MODEL_KEYS = {"segmenter": "yolo_easb.json", "grasp": "iaffga.json", "sr": "srcnn.json"}
+
+
+def compose(config_name: str, overrides: list[str]) -> DictConfig:
+    """``conf/<config_name>.yaml`` composed with ``overrides`` (inside ``python -m evaluation`` or outside it)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    if GlobalHydra.instance().is_initialized():
+        return hydra_compose(config_name, overrides=overrides)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return hydra_compose(config_name, overrides=overrides)
+
+
+def resolve_models_dir(explicit) -> str:
+    """``explicit`` when given, else the runtime's folder (``inference.model_dir``: models/ when it holds every
+    card, else the shipped weights/), else ``models``."""
+    if explicit not in (None, ""):
+        return str(explicit)
+    try:
+        from inference.model_dir import DEFAULT_CARDS
+        from inference.model_dir import resolve_models_dir as resolve
+    except ImportError:
+        return "models"
+    return str(resolve(None, list(DEFAULT_CARDS.values())).path)
+
+
+class ReplayCamera:
+    """The ``Camera`` protocol over one stored scene."""
+
+    def __init__(self, frame):
+        self.frame = frame
+
+    def capture(self):
+        return self.frame
+
+
+def needed_models(pipeline_name: str, rc) -> dict[str, Path]:
+    """The model cards a row needs: {role: card path}, from ``rc.models_dir`` and ``rc.models``."""
+    cfg = compose("infer", [f"pipeline={pipeline_name}"]).pipeline
+    stages = cfg.get("stages") or {}
+    where = (stages.get("sr") or {}).get("where", "off")
+    need = {"grasp"}
+    if stages.get("segmentation", True):
+        need.add("segmenter")
+    if where not in (False, None, "off"):
+        need.add("sr")
+    root = Path(resolve_models_dir(rc.models_dir))
+    names = {**MODEL_KEYS, **dict(rc.get("models") or {})}
+    return {k: Path(names[k]) if Path(names[k]).is_absolute() else root / names[k] for k in sorted(need)}
+
+
+def missing_models(rc) -> list[str]:
+    """Every model card a configured row needs that does not exist (empty: all there)."""
+    out = []
+    for pipe in rc.rows.values():
+        for role, card in needed_models(str(pipe), rc).items():
+            if not card.is_file() and f"{role}: {card}" not in out:
+                out.append(f"{role}: {card}")
+    return out
+
+
+def build_pipeline(pipeline_name: str, rc):
+    """A learned-perception ``Pipeline`` of ``conf/pipeline/<pipeline_name>.yaml`` without a robot."""
+    from inference.pipeline import Pipeline
+    from sim_datagen.catalog import load_catalog
+
+    cfg = compose("infer", [f"pipeline={pipeline_name}", "perception=learned"])
+    pcfg = OmegaConf.to_container(cfg.pipeline, resolve=True)
+    pcfg["perception"] = "learned"
+    cards = needed_models(pipeline_name, rc)
+    pcfg["models"] = {"dir": resolve_models_dir(rc.models_dir), "threads": int(rc.threads),
+                      **{k: str(cards.get(k, "")) or None for k in MODEL_KEYS}}  # fmt: skip
+    pcfg.setdefault("grasp", {})["tray_size_m"] = list(cfg.sim.tray_size_m)
+    catalog = Path(str(rc.data_root)) / "catalog.yaml"
+    specs = load_catalog(catalog if catalog.is_file() else cfg.sim.get("catalog"))
+    return Pipeline(pcfg, ReplayCamera(None), robot=None, motion=None, catalog=specs)
+
+
+def mask_iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.count_nonzero(a | b)
+    return np.count_nonzero(a & b) / union if union else 0.0
+
+
+def judge_pick(targets: list, mask: np.ndarray | None, grasp, match_iou: float = 0.5) -> dict:
+    """The verdict on one frame's pick. ``targets``: the scene's ground-truth drugs (``.mask``, ``.positives``,
+    ``.group_id``, ``.cls``); ``mask``: the selected instance's mask (None: segmentation off); ``grasp``: the
+    chosen ``Grasp2D`` (None: the pipeline found none). Outcome: correct | rect_miss | no_positive |
+    wrong_target | off_drug | no_grasp."""
+    if grasp is None:
+        return {"correct": False, "outcome": "no_grasp"}
+    rect = as_rect(grasp)
+    if mask is None:
+        h, w = targets[0].mask.shape if targets else (0, 0)
+        u = int(np.clip(round(rect.cx), 0, max(w - 1, 0)))
+        v = int(np.clip(round(rect.cy), 0, max(h - 1, 0)))
+        hit = [t for t in targets if t.mask[v, u]]
+        if not hit:
+            return {"correct": False, "outcome": "off_drug"}
+        gt, iou = hit[0], None
+    else:
+        ious = [mask_iou(mask, t.mask) for t in targets]
+        if not ious or max(ious) < match_iou:
+            return {"correct": False, "outcome": "wrong_target", "mask_iou": max(ious, default=0.0)}
+        k = int(np.argmax(ious))
+        gt, iou = targets[k], ious[k]
+    rec = {"gt_group": int(gt.group_id), "gt_class": gt.cls, "mask_iou": iou}
+    if not gt.positives:
+        return rec | {"correct": False, "outcome": "no_positive"}
+    ok = bool(rectangle_correct(rect, gt.positives))
+    return rec | {"correct": ok, "outcome": "correct" if ok else "rect_miss"}
+
+
+def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
+    """One record per scene (cached lines reused), the pick judged and the stage timings."""
+    from inference.camera import Frame
+    from inference.pipeline import NothingFound
+
+    done = {}
+    if cache.is_file():
+        for line in cache.read_text().splitlines():
+            try:
+                r = json.loads(line)
+                done[r["scene"]] = r
+            except (json.JSONDecodeError, KeyError):
+                continue  # a line cut by a kill: that scene is redone
+    todo = [s for s in scenes if s not in done]
+    with open(cache, "a") as fh:
+        for st in tqdm(iter_scenes(Path(str(rc.data_root)), rc.split, ids=todo), total=len(todo), desc=desc, unit="scene",
+                       disable=None):  # fmt: skip
+            meta = json.loads((st.scene_dir / "meta.json").read_text())
+            cam = meta["camera"]
+            depth = read_depth_m(st.scene_dir / "depth.png", st.rgb.shape[:2])
+            frame = Frame(st.rgb, depth, np.asarray(cam["K"], float), np.asarray(cam["T_world_cam"], float))
+            pipe.camera = ReplayCamera(frame)
+            t0 = time.perf_counter()
+            rec = {"scene": st.scene_dir.name}
+            timings: dict[str, float] = {}
+            try:
+                p = pipe.perceive()
+                timings = dict(p.timings_ms)
+                target, t2 = pipe.choose_target(p)
+                timings |= t2
+                mask, grasp = (None if target.instance is None else target.instance.mask), target.grasp2d
+                rec["class"] = None if target.instance is None else target.instance.class_name
+            except NothingFound as err:
+                mask, grasp = None, None
+                rec["reason"] = str(err)[:300]
+            rec["total_ms"] = (time.perf_counter() - t0) * 1e3 - timings.get("capture", 0.0)
+            rec["timings_ms"] = {k: v for k, v in timings.items() if k != "capture"}
+            rec |= judge_pick(st.targets, mask, grasp, float(rc.match_iou))
+            if grasp is not None:
+                rec["grasp"] = {"center_px": list(map(float, grasp.center_px)), "angle_rad": float(grasp.angle_rad),
+                                "width_px": float(grasp.width_px)}  # fmt: skip
+            fh.write(json.dumps(rec) + "\n")
+            fh.flush()
+            done[rec["scene"]] = rec
+    return [done[s] for s in scenes]
+
+
+def summarise_row(records: list[dict]) -> dict:
+    n = len(records)
+    outcomes: dict[str, int] = {}
+    for r in records:
+        outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
+    stage = {}
+    for s in STAGES:
+        v = [r["timings_ms"][s] for r in records if s in r.get("timings_ms", {})]
+        if v:
+            stage[s] = {"median_ms": float(np.median(v)), "p95_ms": float(np.percentile(v, 95))}
+    tot = [r["total_ms"] for r in records]
+    return {"n": n, "correct": outcomes.get("correct", 0), "acc": outcomes.get("correct", 0) / max(n, 1),
+            "outcomes": outcomes, "stages": stage,
+            "total_ms": {"median": float(np.median(tot)), "p95": float(np.percentile(tot, 95))} if tot else {}}  # fmt: skip
+
+
+def render(rows: dict[str, dict], rc, n_scenes: int) -> str:
+    lines = [
+        "# Multi-stage framework (paper Table 4)",
+        "",
+        f"{n_scenes} {rc.split} scenes of `{rc.data_root}`, models of `{resolve_models_dir(rc.models_dir)}`, onnxruntime on {rc.threads} "
+        "threads. Accuracy: the chosen grasp on the chosen target correct by the rectangle metric against that "
+        "drug's positive rectangles; every scene counts (no grasp = miss). Time: wall per frame from the frame to "
+        "the 3-D grasp (capture excluded), median / p95.",
+        "",
+        "| Method | pipeline | Predict (%) | correct / scenes | time / s (median) | p95 / s |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for name, r in rows.items():
+        t = r["summary"]["total_ms"]
+        lines.append(f"| {name} | `{r['pipeline']}` | {100 * r['summary']['acc']:.1f} | {r['summary']['correct']} / "
+                     f"{r['summary']['n']} | {t.get('median', float('nan')) / 1e3:.3f} | "
+                     f"{t.get('p95', float('nan')) / 1e3:.3f} |")  # fmt: skip
+    lines += ["", "**Outcomes per frame**", "", "| Method | " + " | ".join(OUTCOMES) + " |",
+              "|---" * (len(OUTCOMES) + 1) + "|"]  # fmt: skip
+    for name, r in rows.items():
+        o = r["summary"]["outcomes"]
+        lines.append(f"| {name} | " + " | ".join(str(o.get(k, 0)) for k in OUTCOMES) + " |")
+    lines += ["", "**Per-stage wall ms (median / p95)**", "", "| Method | " + " | ".join(STAGES) + " |",
+              "|---" * (len(STAGES) + 1) + "|"]  # fmt: skip
+    for name, r in rows.items():
+        st = r["summary"]["stages"]
+        cells = [f"{st[s]['median_ms']:.1f} / {st[s]['p95_ms']:.1f}" if s in st else "-" for s in STAGES]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+OUTCOMES = ("correct", "rect_miss", "no_positive", "wrong_target", "off_drug", "no_grasp")
+
+
+def figure(rows: dict[str, dict], path: Path) -> Path:
+    """Accuracy per row (left) and the median wall ms per stage, stacked (right)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(rows)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 0.6 * len(names) + 1.8))
+    acc = [100 * rows[n]["summary"]["acc"] for n in names]
+    a.barh(names, acc, color="tab:green")
+    a.set_xlim(0, 100)
+    a.set_xlabel("accuracy (%)")
+    a.invert_yaxis()
+    for i, v in enumerate(acc):
+        a.text(v + 1, i, f"{v:.1f}", va="center")
+    left = np.zeros(len(names))
+    for s in STAGES:
+        ms = np.array([rows[n]["summary"]["stages"].get(s, {}).get("median_ms", 0.0) for n in names])
+        b.barh(names, ms, left=left, label=s)
+        left += ms
+    b.set_xlabel("median wall ms per stage")
+    b.set_yticks([])
+    b.invert_yaxis()
+    b.legend(fontsize=8, loc="lower right")
+    fig.suptitle("Table 4: the multi-stage framework per frame")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def run(cfg: DictConfig) -> Path:
+    import cv2
+
+    rc = cfg.report
+    out = Path(str(cfg.report_dir))
+    out.mkdir(parents=True, exist_ok=True)
+    cv2.setNumThreads(int(rc.threads))
+    root = Path(str(rc.data_root))
+    if not (root / "splits" / f"{rc.split}.txt").is_file():
+        raise DataError(f"report.data_root={root}: no splits/{rc.split}.txt (generate it with python -m sim_datagen)")
+    if not rc.rows:
+        raise ConfigError("report.rows is empty: name at least one conf/pipeline row")
+    missing = missing_models(rc)
+    if missing:
+        raise FileNotFoundError(
+            f"report=framework: model card(s) not found: {', '.join(missing)}; export them with `python -m "
+            "training.export checkpoint=<best.ckpt> out=<report.models_dir>` or set report.models_dir"
+        )
+    scenes = read_split(root, rc.split)[: rc.limit_scenes or None]
+    rows = {}
+    for name, pipe_name in rc.rows.items():
+        pipe = build_pipeline(str(pipe_name), rc)
+        records = run_row(pipe, scenes, rc, out / f"{pipe_name}.jsonl", desc=str(name))
+        rows[str(name)] = {"pipeline": str(pipe_name), "summary": summarise_row(records)}
+        s = rows[str(name)]["summary"]
+        print(f"{name}: {100 * s['acc']:.1f} % ({s['correct']}/{s['n']}), {s['total_ms'].get('median', 0):.0f} ms/frame")
+    write_atomic(out / "framework.json", json.dumps({"rows": rows, "n_scenes": len(scenes)}, indent=2))
+    md = render(rows, rc, len(scenes)) + f"\n![Table 4]({figure(rows, out / 'framework.png').name})\n"
+    write_atomic(out / "framework.md", md)
+    print(md)
+    return out / "framework.md"

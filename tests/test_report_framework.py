@@ -1,0 +1,86 @@
+"""Table 4 (evaluation.reports.framework): the pick verdict on hand-made scenes, and a row over a fake pipeline."""
+
+import json
+
+import numpy as np
+import pytest
+
+from evaluation.reports.framework import judge_pick, run_row, summarise_row
+from evaluation.reports.grasp import iter_scenes
+from inference.grasp_pose import Grasp2D
+from inference.pipeline import NothingFound
+from inference.selection import Instance
+from tests.grasp_scenes import make_grasp_scenes
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    root = make_grasp_scenes(tmp_path_factory.mktemp("t4") / "set", n=3)
+    return root, {st.scene_dir.name: st for st in iter_scenes(root, "train", ids=["scene_000000", "scene_000001"])}
+
+
+def positive_grasp(st, k=0) -> Grasp2D:
+    meta = json.loads((st.scene_dir / "meta.json").read_text())
+    g = meta["instances"][k]["grasps"][1]
+    return Grasp2D(tuple(g["center_px"]), g["angle_rad"], g["width_px"], 1.0, g["jaw_size_px"])
+
+
+def test_judge_pick_outcomes(scenes):
+    _, by_id = scenes
+    st = by_id["scene_000000"]  # drug 1 has positives, drug 2 has none
+    t1, t2 = st.targets
+    good = positive_grasp(st)
+    turned = Grasp2D(good.center_px, good.angle_rad + np.pi / 2, good.width_px, 1.0, good.jaw_size_px)
+    assert judge_pick(st.targets, t1.mask, good)["outcome"] == "correct"
+    assert judge_pick(st.targets, t1.mask, turned)["outcome"] == "rect_miss"  # 90 deg off: the angle test fails
+    assert judge_pick(st.targets, t2.mask, good)["outcome"] == "no_positive"  # selected the drug without a positive
+    nowhere = np.zeros_like(t1.mask)
+    nowhere[:5, :5] = True
+    assert judge_pick(st.targets, nowhere, good)["outcome"] == "wrong_target"  # the mask is no drug
+    half = t1.mask & (np.cumsum(t1.mask, axis=1) <= 3)  # a sliver of drug 1: IoU far below 0.5
+    assert judge_pick(st.targets, half, good)["outcome"] == "wrong_target"
+    assert judge_pick(st.targets, t1.mask, None)["outcome"] == "no_grasp"
+    # segmentation off: the drug under the grasp centre is the target
+    assert judge_pick(st.targets, None, good)["outcome"] == "correct"
+    off = Grasp2D((2.0, 2.0), good.angle_rad, good.width_px, 1.0, good.jaw_size_px)
+    assert judge_pick(st.targets, None, off)["outcome"] == "off_drug"
+
+
+class FakePipeline:
+    """perceive / choose_target like inference.pipeline.Pipeline: picks drug 1 with its positive grasp in
+    scene 0, and finds nothing in scene 1."""
+
+    def __init__(self, by_id):
+        self.by_id, self.camera = by_id, None
+
+    def perceive(self):
+        from types import SimpleNamespace
+
+        frame = self.camera.capture()
+        st = next(s for s in self.by_id.values() if s.rgb.shape == frame.rgb.shape and np.array_equal(s.rgb, frame.rgb))
+        if st.scene_dir.name == "scene_000001":
+            raise NothingFound("no drug")
+        return SimpleNamespace(st=st, timings_ms={"capture": 5.0, "segmentation": 2.0, "selection": 1.0})
+
+    def choose_target(self, p):
+        from types import SimpleNamespace
+
+        inst = Instance(p.st.targets[0].mask, "Ban")
+        return SimpleNamespace(instance=inst, grasp2d=positive_grasp(p.st)), {"grasp": 3.0, "pose": 0.5}
+
+
+def test_row_counts_every_scene_and_resumes(scenes, tmp_path):
+    root, by_id = scenes
+    from omegaconf import OmegaConf
+
+    rc = OmegaConf.create({"data_root": str(root), "split": "train", "match_iou": 0.5})
+    ids = ["scene_000000", "scene_000001"]
+    cache = tmp_path / "row.jsonl"
+    recs = run_row(FakePipeline(by_id), ids, rc, cache, "row")
+    assert [r["outcome"] for r in recs] == ["correct", "no_grasp"]
+    assert recs[0]["timings_ms"] == {"segmentation": 2.0, "selection": 1.0, "grasp": 3.0, "pose": 0.5}
+    assert "no drug" in recs[1]["reason"]
+    s = summarise_row(recs)
+    assert s["acc"] == 0.5 and s["n"] == 2 and s["stages"]["grasp"]["median_ms"] == 3.0
+    again = run_row(None, ids, rc, cache, "row")  # every scene cached: nothing is run again
+    assert [r["outcome"] for r in again] == ["correct", "no_grasp"]
