@@ -263,7 +263,7 @@ class Pipeline:
         if target_problem(inst.mask):
             return []
         k = self.sr.scale
-        size = int(self.detector.input_size) if hasattr(self.detector, "input_size") else 320
+        size = int(getattr(self.detector, "size", 320))  # the grasp net's input side (model card)
         lr = self._low_res(p.frame.rgb)
         m_lr = cv2.resize(inst.mask.astype(np.uint8), lr.shape[1::-1], interpolation=cv2.INTER_NEAREST) > 0
         crop = isolate_target(lr, m_lr, size=size // k)
