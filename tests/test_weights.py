@@ -211,3 +211,29 @@ def test_shipped_weights_load_and_match_their_cards():
     total_mb = sum(p.stat().st_size for p in SHIPPED_DIR.iterdir() if p.is_file()) / 2**20
     assert total_mb <= 40.0, f"weights/ holds {total_mb:.1f} MB (limit 40 MB: make weights --fp16 always)"
     assert np.isfinite(total_mb)
+
+
+@pytest.mark.parametrize("fp16", ["auto", "always"])
+def test_make_weights_from_a_trained_checkpoint_installs_a_checked_model(tmp_path, fp16, capsys):
+    """--checkpoint srcnn=PATH: no data or training step; export, card finalised, fp16 when asked, installed."""
+    from training.export import main as export_main
+
+    ckpt = _checkpoint_in_run(_sr_module(), tmp_path / "run")
+    (tmp_path / "data").mkdir()
+    plan = Plan(data=tmp_path / "data", n_scenes=3000, seed=0, runs=tmp_path / "runs", out=tmp_path / "weights",
+                fp16=fp16, models=("srcnn",), checkpoints={"srcnn": ckpt})  # fmt: skip
+    ran = []
+
+    def in_process(cmd, check):
+        assert cmd[1:3] == ["-m", "training.export"]
+        ran.append(cmd)
+        export_main(cmd[3:])
+
+    build(plan, run=in_process)
+    assert len(ran) == 1 and f"checkpoint={ckpt}" in ran[0]
+    card = check_model(tmp_path / "weights" / "srcnn.onnx", shipped=True)
+    assert card["data"]["seed"] == 0 and card["data"]["n_scenes"] == 3000
+    assert card["data"]["command"].startswith(f"python -m sim_datagen -m out={plan.data} n_scenes=3000 seed=0")
+    assert card["precision"] == ("fp16" if fp16 == "always" else "fp32")
+    assert ("fp16_max_abs_diff" in card) is (fp16 == "always")
+    assert "weights/: srcnn.onnx, srcnn.json" in capsys.readouterr().out.replace(str(tmp_path) + "/", "")

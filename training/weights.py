@@ -46,6 +46,7 @@ class Plan:
     max_mb: float = MAX_MB
     python: str = sys.executable
     models: tuple[str, ...] = tuple(RECIPES)
+    checkpoints: dict | None = None  # name -> an already trained checkpoint: no data / training step for it
 
 
 def datagen_command(plan: Plan) -> list[str]:
@@ -160,18 +161,22 @@ def build(plan: Plan, dry_run: bool = False, run=subprocess.run) -> list[list[st
         if not dry_run:
             run(cmd, check=True)
 
-    if is_complete(plan.data, plan.n_scenes):
+    given = {k: Path(str(v)) for k, v in (plan.checkpoints or {}).items()}
+    to_train = [n for n in plan.models if n not in given]
+    if not to_train:
+        print(f"[make weights] data: the given checkpoints were trained on {plan.data} (recorded in the cards)")
+    elif is_complete(plan.data, plan.n_scenes):
         print(f"[make weights] data: {plan.data} is complete ({plan.n_scenes} scenes, seed {plan.seed})")
     else:
         step(datagen_command(plan), f"data: {plan.n_scenes} fresh scenes, seed {plan.seed}")
-    for name in plan.models:
+    for name in to_train:
         if run_finished(run_dir(plan, name)):
             print(f"[make weights] train {name}: {run_dir(plan, name)} is finished (test metrics logged)")
         else:
             step(train_command(plan, name), f"train {name}")
     staging = plan.runs / "export"
     for name in plan.models:
-        ckpt = best_checkpoint(run_dir(plan, name)) if not dry_run else None
+        ckpt = given.get(name) or (best_checkpoint(run_dir(plan, name)) if not dry_run else None)
         step(export_command(plan, name, ckpt or run_dir(plan, name) / "checkpoints" / "best-*.ckpt"), f"export {name}")
     if dry_run:
         print(f"[make weights] then: fp16={plan.fp16} (auto: above {plan.max_mb} MB in all), cards finalised, "
@@ -207,15 +212,26 @@ def parse(argv: list[str]) -> tuple[Plan, bool]:
     ap.add_argument("--fp16", choices=("auto", "always", "never"), default=d.fp16)
     ap.add_argument("--max-mb", type=float, default=d.max_mb)
     ap.add_argument("--models", default=",".join(RECIPES), help=f"subset of {','.join(RECIPES)}")
+    ap.add_argument("--checkpoint", action="append", default=[], metavar="NAME=PATH",
+                    help="use this trained checkpoint for NAME (no data / training step for it); --data, --seed and "
+                    "--n-scenes then describe the set it was trained on, e.g. --data data/synth/v2 --seed 0")
     ap.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     a = ap.parse_args(argv)
     models = tuple(m for m in a.models.split(",") if m)
     bad = [m for m in models if m not in RECIPES]
     if bad:
         ap.error(f"--models: unknown {bad}; choose from {list(RECIPES)}")
+    checkpoints = {}
+    for item in a.checkpoint:
+        name, _, path = item.partition("=")
+        if name not in models or not path:
+            ap.error(f"--checkpoint {item!r}: use NAME=PATH with NAME in {list(models)}")
+        if not Path(path).is_file():
+            ap.error(f"--checkpoint {item!r}: {path} is not a file")
+        checkpoints[name] = Path(path)
     plan = Plan(
         data=a.data or Path(f"data/synth/w{a.seed}"), n_scenes=a.n_scenes, seed=a.seed, workers=a.workers,
-        runs=a.runs, out=a.out, fp16=a.fp16, max_mb=a.max_mb, models=models,
+        runs=a.runs, out=a.out, fp16=a.fp16, max_mb=a.max_mb, models=models, checkpoints=checkpoints,
     )  # fmt: skip
     return plan, a.dry_run
 
