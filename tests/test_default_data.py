@@ -120,3 +120,23 @@ def test_every_report_default_reads_the_default_set(report):
     rc = _compose("eval", [f"report={report}", "paths.root_dir=/proj"]).report
     node = rc.eval if report == "seg_ablation" else rc
     assert node.data_root == node.auto_generate.root and node.data_root == "/proj/data/synth/v2"
+
+
+def test_first_training_command_runs_on_the_generated_default_set(generated, tmp_path):
+    """`python -m training model=srcnn experiment=sr_default` (fast_dev_run) on the generated default set: the LR
+    is re-made from rgb.png over the clean-inclusive range, the marker never reaches the data module."""
+    from omegaconf import open_dict
+
+    from training.train import train
+
+    cfg = _compose(
+        "train",
+        ["model=srcnn", "experiment=sr_default", *_tiny_default(generated), "+trainer.fast_dev_run=true",
+         "data.patch_size=16", "data.batch_size=2", "data.max_val_images=1", "logger=csv", "callbacks=none"],
+    )  # fmt: skip
+    with open_dict(cfg):
+        cfg.paths.root_dir = cfg.paths.output_dir = str(tmp_path)
+        cfg.task_name, cfg.model_name = "test_srcnn", "srcnn"
+    assert cfg.data.lr_source == "degrade" and cfg.data.clean_fraction > 0 and cfg.data.blur_sigma[0] == 0.0
+    metrics = train(cfg)
+    assert "auto_generate" not in cfg.data and "train/loss" in " ".join(metrics)
