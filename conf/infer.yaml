@@ -27,7 +27,7 @@ episode:
   perceive_retries: 2         # captures that find nothing, in a row, before "nothing graspable"
   max_attempts: 0             # 0 = 2 * n_drugs + 5
   min_lift_m: 0.05            # success: lifted >= 5 cm between the fingers ...
-  release_settle_s: 0.4       # ... and inside the box this long after the release
+  release_settle_s: 0.2       # ... and inside the box this long after the release (was 0.4)
 
 planner:
   limits:

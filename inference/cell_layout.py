@@ -39,10 +39,10 @@ _SECTIONS = {
 class BoxSpec:
     """The dispensing box: open top, floor on the table; ``centre_world`` = centre of the inner floor's top."""
 
-    centre_world: tuple[float, float, float] = (-0.45, -0.45, 0.0)
+    centre_world: tuple[float, float, float] = (-0.39, 0.0, 0.0)
     yaw_deg: float = 0.0
     inner_size_m: tuple[float, float] = (0.26, 0.26)
-    wall_height_m: float = 0.07
+    wall_height_m: float = 0.05
     wall_thickness_m: float = 0.008
     floor_thickness_m: float = 0.01
     rgb: tuple[float, float, float] = (0.2, 0.45, 0.75)
@@ -70,7 +70,7 @@ class CellLayout:
     box: BoxSpec = field(default_factory=BoxSpec)
     home_q: tuple = tuple(np.deg2rad([230.0, -115.0, 110.0, -85.0, -90.0, 0.0]))
     approach_height_m: float = 0.15
-    place_height_m: float = 0.08
+    place_height_m: float = 0.06
     joints: dict = field(default_factory=dict)
     controller: dict = field(default_factory=dict)
     collision: dict = field(default_factory=dict)

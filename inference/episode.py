@@ -5,8 +5,8 @@ grasp, plan, approach, close, transfer, check, release, retreat -- re-perceiving
 when the tray is empty, the order is filled, nothing graspable is found (``perceive_retries`` + 1 captures in a
 row), after ``max_consecutive_failures`` (2) failed attempts in a row, or at ``max_attempts``.
 
-Success is judged by the simulator, never by the pipeline: the drug was between the fingers at the set-down
-point (lifted >= ``min_lift_m``, 5 cm, above where it lay), its class is the one wanted (a class check of the
+Success is judged by the simulator, never by the pipeline: the drug was between the fingers from the grasp to
+the set-down point (lifted >= ``min_lift_m``, 5 cm, at the transfer's highest point), its class is the one wanted (a class check of the
 lifted drug before it is released: a wrong drug is carried back to the tray, never into the box), and it ends
 inside the dispensing box.
 
@@ -14,7 +14,8 @@ Every failure is recorded with its cause and the loop goes on (``Attempt.cause``
 ``plan_infeasible``, ``bad_depth``, ``model_returned_nothing`` / ``no_instance``, ``no_grasp``,
 ``grasp_missed`` (nothing between the fingers after closing), ``slip_drop`` (lost during the lift or the
 transfer), ``collision`` / ``tracking`` (the robot stopped a motion), ``wrong_class``, ``not_in_box``. A target
-that failed to plan is skipped on the next attempt. An unexpected exception ends the episode (cause
+that failed to plan is skipped on the next attempt. When nothing is graspable, a push (``inference.push``)
+slides a blocked drug off the wall and the loop looks again. An unexpected exception ends the episode (cause
 ``error: ...`` with the traceback in the log), never the run.
 """
 
@@ -22,10 +23,11 @@ from __future__ import annotations
 
 import time
 import traceback
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 
 import numpy as np
 
+from .episode_records import Attempt, EpisodeResult, classify
 from .grasp_pose import GraspPoseError
 from .kinematics import IKError
 from .motion import TimeWindow
@@ -33,61 +35,7 @@ from .orders import Order
 from .pipeline import NothingFound, Pipeline, Target
 from .planner.planner import PlanningError
 from .planner.trajectory353 import Trajectory
-
-
-@dataclass
-class Attempt:
-    episode_seed: int
-    index: int
-    kind: str = "grasp"  # "grasp" (a target was chosen) or "perception" (nothing to try)
-    executed: bool = False  # the arm moved towards the drug
-    success: bool = False
-    cause: str = ""  # "" on success
-    detail: str = ""
-    target_class: str | None = None
-    target_group: int | None = None
-    held_group: int | None = None
-    held_class: str | None = None
-    lift_m: float | None = None
-    sim_time_s: float = 0.0  # simulated time this attempt took
-    sim_start_s: float = 0.0
-    wall_s: float = 0.0
-    timings_ms: dict = field(default_factory=dict)
-    plan: dict = field(default_factory=dict)  # per trajectory: duration, planning wall s, waypoints
-    faults: list = field(default_factory=list)
-
-
-@dataclass
-class EpisodeResult:
-    seed: int
-    n_objects: int
-    classes: list
-    attempts: int  # grasp attempts (a target chosen)
-    successes: int
-    removed: int  # objects that ended in the box
-    wrong_in_box: int  # drugs in the box that were not wanted (must stay 0)
-    end: str
-    sim_time_s: float
-    wall_s: float
-    order: dict | None = None
-    unfilled: dict | None = None
-    per_class: dict = field(default_factory=dict)  # class -> [successes, attempts]
-    causes: dict = field(default_factory=dict)  # failure cause -> count
-    loop_errors: int = 0
-    left: list = field(default_factory=list)  # drugs left in the tray: [class, distance of its centre to a wall (m)]
-    rrd: str | None = None
-
-    @property
-    def success_rate(self) -> float:
-        return self.successes / self.attempts if self.attempts else float("nan")
-
-    @property
-    def declutter_rate(self) -> float:
-        return self.removed / self.n_objects if self.n_objects else float("nan")
-
-
-def classify(cause: str) -> str:
-    return cause.split(":")[0]
+from .push import PushParams, execute_push
 
 
 class EpisodeRunner:
@@ -107,6 +55,7 @@ class EpisodeRunner:
         self.log = log or (lambda record: None)
         self.recorder_factory = recorder_factory
         self.faults = pipeline.faults
+        self.push = PushParams.from_config((cfg.get("pipeline") or {}).get("push"))
 
     # -- simulator judgements (the cell is the referee) ---------------------------------------------
     def _class_of(self, gid: int | None) -> str | None:
@@ -162,7 +111,11 @@ class EpisodeRunner:
         t0 = time.perf_counter()
         p = self._perceive(rec, blocked, order)
         a.timings_ms.update(p.timings_ms)
-        target, tm = self.pipe.choose_target(p, reference_yaw=self.pipe.reference_yaw())
+        try:
+            target, tm = self.pipe.choose_target(p, reference_yaw=self.pipe.reference_yaw())
+        except NothingFound as err:
+            err.perception = p  # what a push (inference.push) chooses from
+            raise
         a.timings_ms.update(tm)
         a.kind = "grasp"
         a.target_class = target.instance.class_name if target.instance is not None else None
@@ -208,10 +161,17 @@ class EpisodeRunner:
         a.executed = True
         t_exec = time.perf_counter()
         robot = self.robot
-        robot.open_gripper(target.grasp3d.opening_m)
-        if not self._run(a, rec, "approach", plan.approach):
-            self._recover(rec)
-            return
+        # the jaws narrow to the grasp opening at the approach's highest point, well clear of the drugs already in
+        # the box (the approach starts at the place pose, fingers open) and of the pile
+        ap = plan.approach
+        t_high = self.motion.highest_time(ap, 0.0, float(ap.knots[2])) if hasattr(ap, "knots") else 0.0
+        for w0, w1 in ((0.0, t_high), (t_high, ap.duration)):
+            if w0 == t_high:
+                getattr(robot, "command_gripper", robot.open_gripper)(target.grasp3d.opening_m)
+            if w1 - w0 > 1e-6 and not self._run(a, rec, "approach", TimeWindow(ap, w0, w1, settle=w1 == ap.duration)):
+                self._recover(rec)
+                return
+        robot.open_gripper(target.grasp3d.opening_m)  # (there already: returns at once)
         opening = robot.close_gripper()
         held = self._held_now(target.instance.group_id if target.instance is not None else None, opening)
         if held is None:
@@ -223,28 +183,34 @@ class EpisodeRunner:
         t_lift = float(tr.knots[1]) if hasattr(tr, "knots") else tr.duration / 4
         t_set = float(tr.knots[2]) if hasattr(tr, "knots") else tr.duration * 3 / 4
         z0 = self.cell.drug_positions()[held - 1][2]
-        windows = [(0.0, t_set)]
+        t_apex = self.motion.highest_time(tr, t_lift, t_set)  # the lift is judged where the TCP is highest
+        cuts = [(0.0, t_lift, "the lift-off"), (t_lift, t_apex, "the rise"), (t_apex, t_set, "the carry")]
+        t_drop = None
         if self.faults is not None and self.faults.fire("slip"):
             t_drop = float(np.random.default_rng([a.episode_seed, a.index]).uniform(0.3, 0.9) * t_lift)
-            windows = [(0.0, t_drop), (t_drop, t_set)]
-        for k, (w0, w1) in enumerate(windows):
-            if k == 1:
+            cuts = [(0.0, t_drop, "the lift-off"), (t_drop, t_lift, "the lift-off"), *cuts[1:]]
+        lost, t_end = "", t_set
+        for w0, w1, phase in cuts:
+            if w0 == t_drop:
                 robot.open_gripper(None)  # the injected slip: the jaws open during the lift
                 rec.event("fault: the jaws open during the lift (faults.slip)")
+            if w1 - w0 < 1e-6:
+                continue
             if not self._run(a, rec, "transfer", TimeWindow(tr, w0, w1)):
                 self._recover(rec)
                 return
-        held = self._held_now(held, self.robot.state().gripper_opening_m)
+            held = self._held_now(held, self.robot.state().gripper_opening_m)
+            if held is None:
+                lost, t_end = phase, w1
+                break
+            if w1 == t_apex:
+                a.lift_m = float(self.cell.drug_positions()[held - 1][2] - z0)
         a.held_group, a.held_class = held, self._class_of(held)
-        if held is not None:
-            a.lift_m = float(self.cell.drug_positions()[held - 1][2] - z0)
         if held is None or (a.lift_m is not None and a.lift_m < self.min_lift_m):
             a.cause = "slip_drop"
-            a.detail = (
-                "not between the fingers at the set-down point" if held is None else f"lift {a.lift_m:.3f} m"
-            )
-            rec.event(a.cause)
-            if not self._run(a, rec, "transfer", TimeWindow(tr, t_set, tr.duration)):
+            a.detail = f"lost from the fingers during {lost}" if held is None else f"lift {a.lift_m:.3f} m"
+            rec.event(a.cause + ": " + a.detail)
+            if not self._run(a, rec, "transfer", TimeWindow(tr, t_end, tr.duration, settle=True)):
                 self._recover(rec)
                 return
             self._retreat(a, rec, plan)
@@ -253,7 +219,7 @@ class EpisodeRunner:
         ok_class = (
             order.wants(a.held_class) if order is not None else (wanted is None or a.held_class == wanted)
         )
-        if not self._run(a, rec, "transfer", TimeWindow(tr, t_set, tr.duration)):
+        if not self._run(a, rec, "transfer", TimeWindow(tr, t_set, tr.duration, settle=True)):
             self._recover(rec)
             return
         if not ok_class:
@@ -332,6 +298,7 @@ class EpisodeRunner:
         sim0 = self.cell.sim_time_s
         attempts: list[Attempt] = []
         consecutive, empty_looks, blocked, end, loop_errors = 0, 0, set(), "", 0
+        push_tries: dict = {}  # group_id -> pushes
         while True:
             if not set(self.cell.objects_in_tray()):
                 end = "tray_empty"
@@ -346,9 +313,11 @@ class EpisodeRunner:
             a = Attempt(seed, len(attempts), sim_start_s=self.cell.sim_time_s - sim0)
             t0, s0 = time.perf_counter(), self.cell.sim_time_s
             fired0 = dict(self.faults.fired) if self.faults is not None else {}
+            nothing = None
             try:
                 self._attempt(a, rec, blocked, order)
             except NothingFound as err:
+                nothing = err
                 a.kind = "perception"
                 msg = str(err)
                 fired = self._fired_since(fired0)
@@ -381,6 +350,10 @@ class EpisodeRunner:
                 end = "error"
                 break
             if a.kind == "perception":
+                if a.cause == "no_grasp" and self._push(seed, attempts, rec, nothing, push_tries, sim0):
+                    empty_looks = 0  # the scene changed: look again
+                    blocked.discard(attempts[-1].target_group)
+                    continue
                 empty_looks += 1
                 if empty_looks > self.perceive_retries:
                     end = "nothing_graspable" if order is None else "order_unfillable"
@@ -425,6 +398,8 @@ class EpisodeRunner:
             per_class=per_class,
             causes=causes,
             loop_errors=loop_errors,
+            pushes=sum(a.kind == "push" for a in attempts),
+            pushes_moved=sum(a.kind == "push" and a.success for a in attempts),
             left=self._left_in_tray(),
             rrd=rec.path,
         )
@@ -434,6 +409,28 @@ class EpisodeRunner:
         )
         rec.close()
         return result
+
+    def _push(self, seed, attempts, rec, nothing, tries, sim0) -> bool:
+        """A push attempt after a perception that found nothing to grasp; False when none was made."""
+        p = getattr(nothing, "perception", None)
+        if not self.push.enabled or p is None or sum(a.kind == "push" for a in attempts) >= self.push.max_per_episode:
+            return False
+        a = Attempt(seed, len(attempts), sim_start_s=self.cell.sim_time_s - sim0)
+        t0, s0 = time.perf_counter(), self.cell.sim_time_s
+        fired0 = dict(self.faults.fired) if self.faults is not None else {}
+        try:
+            if not execute_push(self, a, rec, p, tries):
+                return False
+        except Exception as err:  # noqa: BLE001 -- never crash the loop: record, recover, go on
+            a.kind, a.cause = "push", f"push_error: {type(err).__name__}: {err}"
+            a.detail = traceback.format_exc(limit=8)
+            self._recover(rec)
+        a.faults = self._fired_since(fired0)
+        a.sim_time_s, a.wall_s = self.cell.sim_time_s - s0, time.perf_counter() - t0
+        attempts.append(a)
+        self.log({"type": "attempt", **asdict(a)})
+        rec.event(f"attempt {a.index}: push {'moved' if a.success else a.cause} {a.detail[:200]}")
+        return True
 
     def _left_in_tray(self) -> list:
         size = self.pipe.tray_size_m

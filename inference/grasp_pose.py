@@ -345,3 +345,32 @@ def rank_by_jaw_depth(
         scored.append((-round(min(g3.insertion_m, deep_enough_m), 3), len(scored), i, g3))
     scored.sort(key=lambda t: t[:2])
     return [(i, g3) for _, _, i, g3 in scored]
+
+
+def footprint_world(mask: np.ndarray, depth_m: np.ndarray, K, T_world_cam, step: int = 2) -> np.ndarray:
+    """(n, 3) world points of the mask pixels (every ``step``-th), each at its own depth (NaN depth skipped)."""
+    ys, xs = np.nonzero(mask[::step, ::step])
+    ys, xs = ys * step, xs * step
+    z = depth_m[ys, xs].astype(float)
+    ok = np.isfinite(z) & (z > 0)
+    if not ok.any():
+        return np.zeros((0, 3))
+    uv1 = np.stack([xs[ok], ys[ok], np.ones(ok.sum())]).astype(float)
+    p_cam = np.linalg.solve(np.asarray(K, float), uv1) * z[ok]
+    T = np.asarray(T_world_cam, float)
+    return (T[:3, :3] @ p_cam).T + T[:3, 3]
+
+
+def top_tilt_deg(mask: np.ndarray, depth_m: np.ndarray, K, T_world_cam, erode_px: int = 4) -> float | None:
+    """Tilt of the drug's top from horizontal [deg]: a plane fit z = a x + b y + c to the world points of the
+    mask's interior (eroded ``erode_px``, so the side faces seen in perspective drop out). About 0 for a box
+    lying flat or a lying cylinder's top; a box leaning on a neighbour shows its lean. None: too few points."""
+    import cv2
+
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((2 * erode_px + 1, 2 * erode_px + 1), np.uint8)) > 0
+    pts = footprint_world(inner, depth_m, K, T_world_cam)
+    if len(pts) < 10:
+        return None
+    A = np.c_[pts[:, :2] - pts[:, :2].mean(axis=0), np.ones(len(pts))]
+    (a, b, _), *_ = np.linalg.lstsq(A, pts[:, 2], rcond=None)
+    return float(np.degrees(np.arctan(np.hypot(a, b))))

@@ -46,6 +46,9 @@ class MotionParams:
     retreat_m: float = 0.08  # straight up after the release (the capture pose)
     slot_pitch_m: float = 0.06  # spacing of the release points in the box
     via_height_m: float = 0.20  # lowest TCP height of the approach's via point above the tray floor
+    # > 0: the approach's first via point is this far straight above the start (rising out of the box like the
+    # transfer's lift-off), so the quintic carries the move across; 0: the midpoint at ``via_height_m``
+    approach_rise_m: float = 0.0
 
     @classmethod
     def from_config(cls, cfg) -> MotionParams:
@@ -81,13 +84,19 @@ class TimeWindow:
     trajectory: object
     t0: float
     t1: float
+    settle: bool = False  # the robot does not stop at t1: the next window goes on from there
 
     @property
     def duration(self) -> float:
         return self.t1 - self.t0
 
     def sample(self, times):
-        return self.trajectory.sample(np.clip(np.asarray(times, dtype=float) + self.t0, self.t0, self.t1))
+        t = np.asarray(times, dtype=float) + self.t0
+        q, qd, qdd = self.trajectory.sample(np.clip(t, self.t0, self.t1))
+        if self.settle or self.t1 >= self.trajectory.duration:
+            past = t > self.t1  # held at the end: at rest
+            qd, qdd = np.where(past[:, None], 0.0, qd), np.where(past[:, None], 0.0, qdd)
+        return q, qd, qdd
 
     def sample_at_rate(self, rate_hz: float):
         t = np.arange(0.0, self.duration + 0.5 / rate_hz, 1.0 / rate_hz)
@@ -198,30 +207,23 @@ class MotionPlanner:
             hang = min(hang, float(drug_size_m))
         g_w = T_world_grasp
         clear = hang + self.p.rim_clearance_m
-        pre_w = up(g_w, self.p.approach_m)
         lift_w = up(g_w, max(self.p.lift_m, self.tray_rim_z + clear - g_w[2, 3]))
         place_w = self.place_pose_world(g_w, hang, slot)
         set_w = up(place_w, max(self.p.set_down_m, self.box_rim_z + clear - place_w[2, 3]))
-        retreat_w = up(place_w, max(self.p.retreat_m, self.box_rim_z + 0.02 + 0.03 - place_w[2, 3]))
-        start_b = self.kin.forward(q_start)
-        g_b, pre_b, lift_b = self.to_base(g_w), self.to_base(pre_w), self.to_base(lift_w)
+        # retreat_m = 0: no retreat (a hold at the place pose; the next approach rises out of the box)
+        rise = max(self.p.retreat_m, self.box_rim_z + 0.02 + 0.03 - place_w[2, 3]) if self.p.retreat_m > 0 else 0.0
+        retreat_w = up(place_w, rise)
+        g_b, lift_b = self.to_base(g_w), self.to_base(lift_w)
         place_b, set_b, retreat_b = self.to_base(place_w), self.to_base(set_w), self.to_base(retreat_w)
-        via_b = pre_b.copy()
-        via_b[:3, 3] = 0.5 * (start_b[:3, 3] + pre_b[:3, 3])
-        via_w_z = (self.T_world_base @ np.r_[via_b[:3, 3], 1.0])[2]
-        via_b[:3, 3] += self.T_base_world[:3, :3] @ np.array(
-            [0, 0, max(0.0, self.floor_z + self.p.via_height_m - via_w_z)]
-        )
-        q_via = self.ik(via_b, q_start)
-        q_pre = self.ik(pre_b, q_via)
-        q_grasp = self.ik(g_b, q_pre)
+        q_approach, (start_b, via_b, pre_b) = self.approach_waypoints(q_start, g_w)
+        q_grasp = q_approach[-1]
         q_lift = self.ik(lift_b, q_grasp)
         q_set = self.ik(set_b, q_lift)
         q_place = self.ik(place_b, q_set)
         wp = {
-            "approach": np.stack([q_start, q_via, q_pre, q_grasp]),
+            "approach": q_approach,
             "transfer": np.stack([q_grasp, q_lift, q_set, q_place]),
-            "retreat": self._line(place_b, retreat_b, q_place),
+            "retreat": self._line(place_b, retreat_b, q_place) if rise > 0 else np.stack([q_place] * 4),
         }
         trajs, walls = {}, {}
         for name, q in wp.items():
@@ -244,6 +246,37 @@ class MotionPlanner:
             walls,
             {k: float(t.duration) for k, t in trajs.items()},
         )
+
+    def highest_time(self, traj, t0: float, t1: float, n: int = 64) -> float:
+        """The time in [t0, t1] at which the planned TCP is highest in the world (where the loop judges the lift)."""
+        t = np.linspace(t0, t1, n)
+        z = [(self.T_world_base @ self.kin.forward(q))[2, 3] for q in traj.sample(t)[0]]
+        return float(t[int(np.argmax(z))])
+
+    def approach_waypoints(self, q_start, T_world_goal: np.ndarray) -> tuple[np.ndarray, tuple]:
+        """(4, 6) joint waypoints start -> via -> pre (``approach_m`` above the goal) -> goal, and the base-frame
+        poses (start, via, pre). The via point is ``approach_rise_m`` straight above the start when that is > 0
+        (out of the box, like the transfer's lift-off), else the start-pre midpoint raised to ``via_height_m``.
+        Raises IKError."""
+        q_start = np.asarray(q_start, dtype=float)
+        start_b = self.kin.forward(q_start)
+        goal_b = self.to_base(T_world_goal)
+        pre_b = goal_b.copy()
+        pre_b[:3, 3] += self.T_base_world[:3, :3] @ np.array([0, 0, self.p.approach_m])
+        if self.p.approach_rise_m > 0:
+            via_b = start_b.copy()
+            via_b[:3, 3] += self.T_base_world[:3, :3] @ np.array([0, 0, self.p.approach_rise_m])
+        else:
+            via_b = pre_b.copy()
+            via_b[:3, 3] = 0.5 * (start_b[:3, 3] + pre_b[:3, 3])
+            via_w_z = (self.T_world_base @ np.r_[via_b[:3, 3], 1.0])[2]
+            via_b[:3, 3] += self.T_base_world[:3, :3] @ np.array(
+                [0, 0, max(0.0, self.floor_z + self.p.via_height_m - via_w_z)]
+            )
+        q_via = self.ik(via_b, q_start)
+        q_pre = self.ik(pre_b, q_via)
+        q_goal = self.ik(goal_b, q_pre)
+        return np.stack([q_start, q_via, q_pre, q_goal]), (start_b, via_b, pre_b)
 
     def move_to(self, q_start, T_base_goal: np.ndarray, what: str, rise_m: float = 0.08):
         """A checked 3-5-3 from ``q_start`` to a pose: straight up ``rise_m``, across, to the goal

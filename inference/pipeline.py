@@ -31,7 +31,7 @@ import numpy as np
 from datasets.errors import ConfigError
 
 from .camera import Frame
-from .grasp_pose import Grasp2D, Grasp3D, GraspPoseError, grasp_to_world
+from .grasp_pose import Grasp2D, Grasp3D, GraspPoseError, footprint_world, grasp_to_world, top_tilt_deg
 from .oracle_grasps import end_cap_grasp
 from .selection import GraspSelector, Instance, Score, SelectionWeights, oracle_rank
 
@@ -131,6 +131,7 @@ class Pipeline:
         self.end_cap_grasps = bool(g.get("oracle_end_caps", True))
         self.tray_size_m = g.get("tray_size_m")  # inner floor (world frame, centred at the origin); None = no check
         self.wall_clearance_m = float(g.get("wall_clearance_m", 0.004))
+        self.defer_tilt_deg = float(g.get("defer_tilt_deg", 0.0))
         self.finger_m = (float(g.get("pad_width_m", 0.02)), float(g.get("finger_thickness_m", 0.01)))
         self.ground_truth = ground_truth
         self.faults = faults
@@ -201,6 +202,8 @@ class Pipeline:
             image = cv2.resize(lr, frame.rgb.shape[1::-1], interpolation=cv2.INTER_CUBIC)
         t0 = time.perf_counter()
         instances = self._instances(image, frame)
+        if self.perception == "learned":
+            instances = [i for i in instances if self._in_tray(i, frame)]
         t["segmentation"] = (time.perf_counter() - t0) * 1e3
         if self.faults is not None and self.faults.fire("model_empty"):
             instances = []
@@ -225,6 +228,17 @@ class Pipeline:
             ranking = sorted(range(len(instances)), key=lambda k: -instances[k].score)
         t["selection"] = (time.perf_counter() - t0) * 1e3
         return Perception(frame, image, instances, scores, ranking, t)
+
+    def _in_tray(self, inst: Instance, frame: Frame, margin_m: float = 0.01) -> bool:
+        """Is the instance's footprint centre (median of its mask pixels in the world) inside the tray? The
+        dispensing box beside the tray is at the image edge: drugs already placed there are not targets."""
+        if self.tray_size_m is None:
+            return True
+        pts = footprint_world(inst.mask, frame.depth_m, frame.K, frame.T_world_cam, step=3)
+        if not len(pts):
+            return True  # no valid depth: the depth checks downstream report it
+        c = np.median(pts[:, :2], axis=0)
+        return bool(np.all(np.abs(c) <= np.asarray(self.tray_size_m, float) / 2 + margin_m))
 
     def _instances(self, image: np.ndarray, frame: Frame) -> list[Instance]:
         if self.perception == "oracle":
@@ -282,7 +296,7 @@ class Pipeline:
         raises NothingFound when no instance offers one (reasons in the message)."""
         t0 = time.perf_counter()
         reasons = []
-        order = p.ranking if p.instances else [-1]
+        order = self._flat_first(p) if p.instances else [-1]
         t_pose = 0.0
         for idx in order:
             inst = p.instances[idx] if idx >= 0 else None
@@ -315,6 +329,20 @@ class Pipeline:
                 timings = {"grasp": (time.perf_counter() - t0 - t_pose) * 1e3, "pose": t_pose * 1e3}
                 return Target(idx, inst, g, g3), timings
         raise NothingFound("no graspable target: " + "; ".join(reasons[:6]))
+
+    def _flat_first(self, p: Perception) -> list[int]:
+        """The ranking with drugs whose top tilts more than ``grasp.defer_tilt_deg`` (leaning on a neighbour)
+        moved to the end: the pads close on the edges of a tilted box and it slips out. Once its neighbours
+        are gone it usually lies flat."""
+        if self.defer_tilt_deg <= 0:
+            return list(p.ranking)
+        f = p.frame
+        tilted = set()
+        for k in p.ranking:
+            tilt = top_tilt_deg(p.instances[k].mask, f.depth_m, f.K, f.T_world_cam)
+            if tilt is not None and tilt > self.defer_tilt_deg:
+                tilted.add(k)
+        return [k for k in p.ranking if k not in tilted] + [k for k in p.ranking if k in tilted]
 
     def _near_wall(self, g3: Grasp3D) -> str:
         """Why the open fingers would touch a tray wall ("" if they do not): the finger footprints (pad width

@@ -93,6 +93,7 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
     n_rem = sum(e["removed"] for e in episodes)
     sim_s, wall_s = sum(e["sim_time_s"] for e in episodes), sum(e["wall_s"] for e in episodes)
     cleared = [e["sim_time_s"] / 60 for e in episodes if e["removed"] == e["n_objects"]]
+    n_push, n_moved = sum(e.get("pushes", 0) for e in episodes), sum(e.get("pushes_moved", 0) for e in episodes)
     lines += [
         "## Rates over seeds",
         "",
@@ -104,8 +105,9 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
         f"| declutter, pooled | {n_rem}/{n_obj} = {100 * n_rem / max(n_obj, 1):.1f} % |",
         f"| wrong drugs in the box | {sum(e['wrong_in_box'] for e in episodes)} |",
         f"| time per episode (sim), mean / max | {sim_min.mean():.2f} / {sim_min.max():.2f} min |",
-        f"| time to clear the whole tray (sim), mean / max over {len(cleared)} cleared episodes | "
-        + (f"{np.mean(cleared):.2f} / {np.max(cleared):.2f} min |" if cleared else "- |"),
+        f"| time to clear the whole tray (sim), mean / median / max over {len(cleared)} cleared episodes | "
+        + (f"{np.mean(cleared):.2f} / {np.median(cleared):.2f} / {np.max(cleared):.2f} min |" if cleared else "- |"),
+        f"| pushes (inference.push): moved the drug / tried | {n_moved}/{n_push} |",
         f"| simulation speed (sim s / wall s, rendering and perception included) | {sim_s / max(wall_s, 1e-9):.2f} |",
         f"| loop errors (unexpected exceptions) | {sum(e.get('loop_errors', 0) for e in episodes)} |",
         "",
@@ -157,7 +159,7 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
             "| trajectory | duration s (median / p95) | planning wall ms (median / p95) |",
             "|---|---|---|",
         ]
-        for name in ("approach", "transfer", "retreat"):
+        for name in ("approach", "transfer", "retreat", "push_approach", "drag", "push_back"):
             d = [p["duration_s"] for k, p in plans if k == name]
             w = [1e3 * p["plan_wall_s"] for k, p in plans if k == name]
             if d:

@@ -66,5 +66,8 @@ class Robot(Protocol):
         """Close until the force limit holds (or the jaws meet); returns the final opening [m]."""
         ...
 
+    # optional: ``command_gripper(width_m)`` sets the jaw target without waiting (the loop falls back to
+    # ``open_gripper`` where a robot lacks it)
+
 
 __all__ = ["ExecutionResult", "Robot", "RobotState"]

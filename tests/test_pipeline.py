@@ -31,7 +31,11 @@ def test_pick_motions_pass_the_exact_check_with_the_tcp_cap(setup):
     assert np.allclose(m.T_world_base @ m.kin.forward(plan.waypoints["approach"][-1]), T, atol=1e-6)
     place = m.T_world_base @ m.kin.forward(plan.waypoints["transfer"][-1])
     assert cell.layout.box.contains(np.r_[place[:2, 3], 0.01], margin_m=0.05)
-    assert place[2, 3] >= T[2, 3] + 0.05
+    assert place[2, 3] >= cell.layout.box.centre_world[2] + cell.layout.place_height_m - 1e-9
+    # the TCP rises >= 5 cm above the grasp on the way (the loop judges the lift at the highest point)
+    tr = plan.transfer
+    t_high = m.highest_time(tr, tr.knots[1], tr.knots[2])
+    assert (m.T_world_base @ m.kin.forward(tr.sample([t_high])[0][0]))[2, 3] >= T[2, 3] + 0.05
     # the descent (last cubic of the approach) runs along a joint line: nearly straight down
     t = np.linspace(plan.approach.knots[2], plan.approach.duration, 50)
     xy = (m.T_world_base @ m.kin.forward(plan.approach.sample(t)[0]))[:, :2, 3]

@@ -33,9 +33,12 @@ def cell():
 def test_frame_convention_is_the_planner_studys_layout():
     layout = load_layout()
     np.testing.assert_allclose(layout.tray_centre_base, [0.45, 0.0, 0.0], atol=1e-12)
-    np.testing.assert_allclose(layout.box_centre_base, [0.0, 0.45, 0.0], atol=1e-12)
+    # the dispensing box right beside the tray's short side (conf/robot/ur5.yaml), clear of the tray's walls
+    np.testing.assert_allclose(layout.box_centre_base, [0.45, 0.39, 0.0], atol=1e-12)
+    box = layout.box
+    assert -0.39 + box.inner_size_m[0] / 2 + box.wall_thickness_m < -(0.46 / 2 + 0.01)
     c = Cell()
-    assert c.tray_centre == (0.45, 0.0, 0.0) and c.box_centre == (0.0, 0.45, 0.0)
+    assert c.tray_centre == (0.45, 0.0, 0.0) and c.box_centre == (0.45, 0.39, 0.0)
     # the whole tray floor is reachable top-down at every yaw (IK has a solution within the limits)
     kin = layout.kinematics()
     for x in np.linspace(-0.21, 0.21, 5):

@@ -23,17 +23,27 @@ grasp:
   wall_clearance_m: 0.004      # open fingers stay this far inside the tray walls (a grasp nearer is not tried)
   pad_width_m: 0.02            # finger footprint (conf/robot/gripper.yaml)
   finger_thickness_m: 0.01
+  defer_tilt_deg: 20.0        # drugs whose top tilts more (leaning on a neighbour) are tried last; 0 = off
   oracle_end_caps: true       # perception=oracle: add end-cap grasps of lying short cylinders (inference/oracle_grasps.py)
-motion:
-  approach_m: 0.08            # pre-grasp above the grasp
+motion:                       # heights chosen by measurement (issue 10: outputs/cycle); old values in ()
+  approach_m: 0.05            # pre-grasp above the grasp (0.08)
   tip_clearance_m: 0.011
-  lift_m: 0.10                # lift-off above the grasp
-  set_down_m: 0.06            # set-down above the place pose
+  lift_m: 0.02                # lift-off above the grasp (0.10); at least rim + hanging drug + rim_clearance
+  set_down_m: 0.02            # set-down above the place pose (0.06); ditto over the box rim
   place_clearance_m: 0.015    # drug bottom above the box floor at the release (TCP >= robot.place_height_m)
-  rim_clearance_m: 0.03       # hanging drug above the tray wall / box rim at lift-off / set-down
-  retreat_m: 0.08
+  rim_clearance_m: 0.01       # hanging drug above the tray wall / box rim at lift-off / set-down (0.03)
+  retreat_m: 0.0              # 0: no retreat; the capture happens at the place pose, out of view (0.08)
+  approach_rise_m: 0.02       # the approach's first via point: straight up out of the box (0: the midpoint)
   slot_pitch_m: 0.06          # release points spread over the box (inference.motion.PLACE_SLOTS)
-  via_height_m: 0.20
+  via_height_m: 0.20          # the midpoint via's height when approach_rise_m = 0
+push:                         # inference/push.py: press-and-drag a drug that offers no grasp (a wall, a neighbour)
+  enabled: true
+  distance_m: 0.05            # drag length (shorter where the closed fingers would reach a wall)
+  press_m: 0.005              # finger tips below the top seen in the (noisy) depth
+  wall_zone_m: 0.05           # walls this near the drug's footprint set the drag direction
+  lift_m: 0.04
+  max_per_episode: 10
+  max_per_target: 2
 models:
   dir: null                   # null: models/ when it holds these cards, else the shipped weights/ (inference/model_dir.py)
   segmenter: yolo_easb.json   # model cards written by python -m training.export

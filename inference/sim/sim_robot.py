@@ -143,7 +143,8 @@ class SimRobot:
 
     # -- motion --------------------------------------------------------------------------------------
     def execute(self, traj) -> ExecutionResult:
-        """Follow ``traj`` (``sample(t) -> q, qd, qdd`` and ``duration``), then hold its end for ``settle_s``."""
+        """Follow ``traj`` (``sample(t) -> q, qd, qdd`` and ``duration``), then hold its end for ``settle_s``
+        (not when ``traj.settle`` is False: a window of a longer motion, which the next window continues)."""
         try:
             duration = float(traj.duration)
             q0 = traj.sample([0.0])[0][0]
@@ -158,7 +159,9 @@ class SimRobot:
             )
         dt = self.model.opt.timestep
         n_move = int(np.ceil(duration / dt))
-        t_rel = np.arange(n_move + self.settle_steps + 1) * dt
+        # a part of a motion (``inference.motion.TimeWindow``, settle = False) flows on into the next part
+        settle = self.settle_steps if getattr(traj, "settle", True) else 0
+        t_rel = np.arange(n_move + settle + 1) * dt
         q_ref, qd_ref, qdd_ref = traj.sample(t_rel)
         if not (np.all(np.isfinite(q_ref)) and np.all(np.isfinite(qd_ref)) and np.all(np.isfinite(qdd_ref))):
             return ExecutionResult(False, "invalid trajectory: non-finite samples")
@@ -277,6 +280,11 @@ class SimRobot:
         w = self.stroke_m if width_m is None else float(np.clip(width_m, 0.0, self.stroke_m))
         self.gripper.command_opening(w)
         self._settle_jaw(w)
+
+    def command_gripper(self, width_m: float | None = None) -> None:
+        """Set the jaw gap target and return at once: the jaws move while the arm does (the optional
+        non-blocking form of ``open_gripper`` the loop uses during the approach)."""
+        self.gripper.command_opening(self.stroke_m if width_m is None else float(width_m))
 
     def close_gripper(self) -> float:
         self.gripper.close()

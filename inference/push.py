@@ -1,0 +1,246 @@
+"""The push: a non-prehensile slide for a drug that offers no grasp, so that the loop can grasp it afterwards.
+
+A long box lying with its long side against a tray wall (or alongside a neighbour) has no collision-free
+top-down grasp: the 85 mm stroke only closes across its width, and one finger would have to go down between
+the wall and the box. The paper's cell does without a second action (its tray and piles leave the drugs
+graspable); the clutter-removal loops of VGN / GIGA (REFERENCE.md) allow non-grasp actions, and this is one.
+
+The action: the closed fingers are lowered onto the drug's top at its most interior mask pixel, pressed
+``press_m`` into it (the position-controlled arm then pushes down with a few tens of newtons; the pad /
+finger friction of 1.0 against the drug's 0.5 on the tray floor carries it along), dragged ``distance_m``
+horizontally away from the walls that block it (or from its nearest neighbour when no wall is near), and
+lifted back to the capture pose out of the camera's view. Then the loop re-perceives.
+
+Three trajectories, each through the exact limit check of ``MotionPlanner.plan`` (joints, velocity,
+acceleration, the 250 mm/s TCP cap): approach (``MotionPlanner.approach_waypoints``), drag (a straight TCP
+line) and back (lift, then the 3-5-3 to the start pose).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .grasp_pose import GraspPoseError, footprint_world, pixel_to_world, robust_depth, tcp_rotation
+from .kinematics import pose
+
+# inward normals of the tray walls (world x-y) and which coordinate / sign each wall bounds
+WALLS = (("x+", 0, 1.0), ("x-", 0, -1.0), ("y+", 1, 1.0), ("y-", 1, -1.0))
+
+
+@dataclass
+class PushParams:
+    """``pipeline.push`` in config (metres)."""
+
+    enabled: bool = True
+    distance_m: float = 0.05  # drag length (shortened so the fingers stay inside the tray walls)
+    min_distance_m: float = 0.015  # a shorter possible drag is not tried
+    press_m: float = 0.005  # finger tips this far below the drug's top seen in the depth (noisy) at the press
+    tip_below_tcp_m: float = 0.01  # finger tips below the TCP (the pad centre): conf/robot/gripper.yaml
+    finger_half_m: float = 0.02  # half the closed fingers' footprint (20 x 20 mm) plus 10 mm
+    wall_zone_m: float = 0.05  # walls nearer than this to the drug's footprint set the direction
+    lift_m: float = 0.04  # straight up after the drag
+    max_per_episode: int = 10
+    max_per_target: int = 2  # pushes of one drug before it counts as impossible
+    min_move_m: float = 0.01  # the push "moved" the drug when its centre moved this far (judged by the sim)
+
+    @classmethod
+    def from_config(cls, cfg) -> PushParams:
+        cfg = dict(cfg or {})
+        from datasets.errors import ConfigError
+
+        fields = cls.__dataclass_fields__
+        bad = sorted(set(cfg) - set(fields))
+        if bad:
+            raise ConfigError(f"pipeline.push: unknown key(s) {bad}; known: {sorted(fields)}")
+        cast = {k: (bool if k == "enabled" else int if fields[k].type == "int" else float) for k in fields}
+        return cls(**{k: cast[k](v) for k, v in cfg.items()})
+
+
+@dataclass
+class PushAction:
+    """Which drug to push, where to press and where to drag (world frame)."""
+
+    index: int  # into Perception.instances
+    group_id: int | None
+    class_name: str
+    contact_world: np.ndarray  # (3,) on the drug's top
+    direction: np.ndarray  # (2,) unit, horizontal
+    distance_m: float
+    why: str  # what blocks it (walls and their gaps, or the neighbour)
+
+
+@dataclass
+class PushPlan:
+    approach: object
+    drag: object
+    back: object
+    waypoints: dict[str, np.ndarray] = field(default_factory=dict)
+    plan_wall_s: dict[str, float] = field(default_factory=dict)
+    durations: dict[str, float] = field(default_factory=dict)
+
+
+def _drag_room(c: np.ndarray, d: np.ndarray, half: np.ndarray) -> float:
+    """How far the closed fingers can move from ``c`` along ``d`` staying within ``half`` of the tray centre."""
+    room = np.inf
+    for k in range(2):
+        if abs(d[k]) > 1e-9:
+            room = min(room, (half[k] - np.sign(d[k]) * c[k]) / abs(d[k]))
+    return float(room)
+
+
+def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -> PushAction | None:
+    """The best-ranked on-top drug of the perception ``p`` (none of which offers a grasp) that can be pushed:
+    pressed on its interior (the ridge of the mask's distance transform, nearest its centroid) and dragged away from the walls within ``wall_zone_m`` of its
+    footprint (weighted by how near they are), or away from its nearest neighbour. ``tries``: group_id ->
+    pushes so far (``max_per_target`` of them rule a drug out). None when no drug can be pushed."""
+    if tray_size_m is None:
+        return None
+    tries = tries or {}
+    half_tray = np.asarray(tray_size_m, float) / 2
+    frame = p.frame
+    centres = {}
+    feet = {}
+    for k, inst in enumerate(p.instances):
+        pts = footprint_world(inst.mask, frame.depth_m, frame.K, frame.T_world_cam)
+        if len(pts):
+            feet[k], centres[k] = pts, pts[:, :2].mean(axis=0)
+    for k in p.ranking:
+        inst = p.instances[k]
+        if k not in feet or inst.on_top is False or tries.get(inst.group_id, 0) >= params.max_per_target:
+            continue
+        pts = feet[k]
+        lo, hi = pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)
+        direction, why = np.zeros(2), []
+        for name, axis, sign in WALLS:
+            gap = half_tray[axis] - (hi[axis] if sign > 0 else -lo[axis])
+            if gap < params.wall_zone_m:
+                direction[axis] -= sign * (params.wall_zone_m - gap)
+                why.append(f"wall {name} {1000 * max(gap, 0.0):.0f} mm")
+        if np.linalg.norm(direction) < 1e-9:
+            others = [j for j in centres if j != k]
+            if others:
+                j = min(others, key=lambda j: np.linalg.norm(centres[j] - centres[k]))
+                direction = centres[k] - centres[j]
+                why.append(f"beside {p.instances[j].class_name}")
+            else:
+                direction = -centres[k]
+                why.append("to the tray centre")
+        if np.linalg.norm(direction) < 1e-9:
+            continue
+        direction = direction / np.linalg.norm(direction)
+        dist = cv2.distanceTransform(inst.mask.astype(np.uint8), cv2.DIST_L2, 3)
+        ys, xs = np.nonzero(dist >= 0.8 * dist.max())  # the interior ridge; its pixel nearest the centroid
+        ms = np.argwhere(inst.mask).mean(axis=0)
+        j = int(np.argmin((ys - ms[0]) ** 2 + (xs - ms[1]) ** 2))
+        v, u = ys[j], xs[j]
+        try:
+            z = robust_depth(frame.depth_m, float(u), float(v), inst.mask, radius_px=5.0, min_valid=5)
+        except GraspPoseError:
+            continue
+        contact = pixel_to_world(float(u), float(v), z, frame.K, frame.T_world_cam)
+        half = half_tray - params.finger_half_m
+        # the closed fingers must clear the walls: the press point moves off a wall onto the drug's inner part
+        # (at most 40 % of its inscribed radius, else the fingers would miss it)
+        inner = np.clip(contact[:2], -half, half)
+        if np.linalg.norm(inner - contact[:2]) > 0.4 * float(dist.max()) * z / float(frame.K[0, 0]):
+            continue
+        contact[:2] = inner
+        length = min(params.distance_m, _drag_room(contact[:2], direction, half))
+        if length < params.min_distance_m:
+            continue
+        name = f"{inst.class_name}#{inst.group_id}" if inst.group_id is not None else inst.class_name
+        return PushAction(k, inst.group_id, inst.class_name, contact, direction, float(length),
+                          f"{name}: " + ", ".join(why))
+    return None
+
+
+def plan_push(motion, q_start, action: PushAction, params: PushParams, yaw_rad: float) -> PushPlan:
+    """Approach (closed fingers onto the press point), drag, and back to ``q_start``; each trajectory through
+    the exact check. Raises IKError / PlanningError."""
+    R = tcp_rotation(yaw_rad)
+    press_w = pose(action.contact_world + [0.0, 0.0, params.tip_below_tcp_m - params.press_m], R)
+    end_w = press_w.copy()
+    end_w[:2, 3] += action.direction * action.distance_m
+    q_approach, _ = motion.approach_waypoints(q_start, press_w)
+    press_b, end_b = motion.to_base(press_w), motion.to_base(end_w)
+    q_drag = motion._line(press_b, end_b, q_approach[-1])
+    up = motion.T_base_world[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    lift_b = end_b.copy()
+    lift_b[:3, 3] += up * params.lift_m
+    start_b = motion.kin.forward(np.asarray(q_start, float))
+    above_b = start_b.copy()
+    above_b[:3, 3] += up * max(motion.p.approach_rise_m, 0.02)
+    q_lift = motion.ik(lift_b, q_drag[-1])
+    q_above = motion.ik(above_b, q_lift)
+    wp = {
+        "push_approach": q_approach,
+        "drag": q_drag,
+        "push_back": np.stack([q_drag[-1], q_lift, q_above, np.asarray(q_start, float)]),
+    }
+    trajs, walls = {}, {}
+    for name, q in wp.items():
+        trajs[name], walls[name] = motion.plan(q, name)
+    return PushPlan(trajs["push_approach"], trajs["drag"], trajs["push_back"], wp, walls,
+                    {k: float(t.duration) for k, t in trajs.items()})
+
+
+
+
+
+def execute_push(runner, a, rec, perception, tries: dict) -> bool:
+    """One push attempt of the loop (``inference.episode.EpisodeRunner``) after a perception found nothing to
+    grasp: choose, plan, close the jaws, press-drag-back. Fills the attempt ``a`` (kind "push"; success = the
+    simulator saw the drug's centre move ``min_move_m``; causes ``push_ik_failure``, ``push_plan_infeasible``,
+    ``push_collision``, ``push_tracking``, ``push_no_move``). False when no drug can be pushed (nothing done)."""
+    from .kinematics import IKError
+    from .planner.planner import PlanningError
+
+    params: PushParams = runner.push
+    action = choose_push(perception, runner.pipe.tray_size_m, params, tries)
+    if action is None:
+        return False
+    a.kind, a.target_class, a.target_group = "push", action.class_name, action.group_id
+    a.detail = f"{action.why}; press at {np.round(action.contact_world, 3).tolist()}"
+    if action.group_id is not None:
+        tries[action.group_id] = tries.get(action.group_id, 0) + 1
+    robot, motion = runner.robot, runner.motion
+    try:
+        plan = plan_push(motion, robot.state().q, action, params, runner.pipe.reference_yaw())
+    except (IKError, PlanningError) as err:
+        a.cause = "push_" + ("ik_failure" if isinstance(err, IKError) else "plan_infeasible")
+        a.detail += f"; {err}"
+        return True
+    a.plan = {k: {"duration_s": plan.durations[k], "plan_wall_s": plan.plan_wall_s[k],
+                  "waypoints": np.round(plan.waypoints[k], 6).tolist()} for k in plan.durations}
+    rec.event(f"push {action.why}: {1000 * action.distance_m:.0f} mm along {np.round(action.direction, 2).tolist()}")
+    a.executed = True
+    k = None if action.group_id is None else action.group_id - 1
+    p0 = runner.cell.drug_positions()[k].copy() if k is not None else None
+    robot.close_gripper()
+    for name in ("push_approach", "drag", "push_back"):
+        traj = getattr(plan, name.replace("push_", ""))
+        if name == "push_back":  # from where the arm is: pressing on the drug leaves it a little off the plan
+            wp = plan.waypoints[name].copy()
+            wp[0] = robot.state().q
+            try:
+                traj, plan.plan_wall_s[name] = motion.plan(wp, name)
+            except PlanningError as err:
+                a.cause, a.detail = "push_plan_infeasible", a.detail + f"; {err}"
+                runner._recover(rec)
+                break
+        if not runner._run(a, rec, name, traj):
+            a.cause = "push_" + a.cause
+            runner._recover(rec)
+            break
+    if p0 is not None:
+        moved = float(np.linalg.norm(runner.cell.drug_positions()[k][:2] - p0[:2]))
+        a.lift_m = None
+        a.detail += f"; moved {1000 * moved:.0f} mm"
+        if not a.cause:
+            a.success = moved >= params.min_move_m
+            a.cause = "" if a.success else "push_no_move"
+    return True
+__all__ = ["PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "plan_push"]

@@ -1,0 +1,97 @@
+"""The push (inference.push): a drug with no grasp (a long box against a tray wall) is pressed and dragged off
+the wall, then grasped. The choice and the loop's handling run on the kinematic stand-in (tests/fake_cell.py);
+the physics of the slide on the MuJoCo cell."""
+
+import numpy as np
+import pytest
+from fake_cell import FakeCell
+from omegaconf import OmegaConf
+
+from datasets.errors import ConfigError
+from inference.episode import Attempt, EpisodeRunner
+from inference.pipeline import NothingFound
+from inference.push import PushParams, choose_push, execute_push, plan_push
+from inference.recording import EpisodeRecorder
+from inference.run import build_pipeline, load_config
+
+WALL_Y = 0.17  # tray inner half-width (conf/sim/cell.yaml tray_size_m [0.46, 0.34])
+
+
+class WallCell(FakeCell):
+    """The stand-in with every grasp blocked (as the labels mark a box lying against a wall)."""
+
+    def ground_truth(self):
+        out = super().ground_truth()
+        for d in out:
+            d["grasps"] = [dict(g, collision_free=False) for g in d["grasps"]]
+        return out
+
+
+def _pipe(cell, overrides=()):
+    cfg = load_config(["perception=oracle", "record=false", *overrides])
+    return cfg, build_pipeline(cfg, cell, cell.layout)
+
+
+def test_push_drags_a_wall_bound_box_away_from_the_wall():
+    cell = WallCell([("Lia", 0.05, WALL_Y - 0.035, 0.0)])  # long side along the +y wall
+    cfg, pipe = _pipe(cell)
+    p = pipe.perceive()
+    with pytest.raises(NothingFound):
+        pipe.choose_target(p)
+    params = PushParams.from_config(cfg.pipeline.push)
+    act = choose_push(p, pipe.tray_size_m, params)
+    assert act is not None and act.group_id == 1 and "wall y+" in act.why
+    np.testing.assert_allclose(act.direction, [0.0, -1.0], atol=0.05)
+    assert act.distance_m == pytest.approx(params.distance_m)
+    assert abs(act.contact_world[1]) <= WALL_Y - params.finger_half_m + 1e-9  # the fingers clear the wall
+    plan = plan_push(pipe.motion, cell.state().q, act, params, pipe.reference_yaw())
+    for name in ("push_approach", "drag", "push_back"):
+        assert plan.durations[name] > 0
+    np.testing.assert_allclose(plan.waypoints["push_back"][-1], cell.state().q)  # back where it started
+    assert choose_push(p, pipe.tray_size_m, params, tries={1: params.max_per_target}) is None
+    with pytest.raises(ConfigError, match="pipeline.push"):
+        PushParams.from_config({"distanse_m": 0.05})
+
+
+def test_loop_pushes_then_gives_up_on_a_drug_that_does_not_move():
+    """The stand-in never moves a pushed drug: the loop pushes it max_per_target times, logs each push with its
+    cause, and ends with "nothing graspable" -- no crash, no grasp attempt counted."""
+    cell = WallCell([("Lia", 0.05, WALL_Y - 0.035, 0.0)])
+    cfg, pipe = _pipe(cell)
+    log = []
+    runner = EpisodeRunner(cell, pipe, OmegaConf.to_container(cfg, resolve=True), log=log.append)
+    res = runner.run(0)
+    pushes = [a for a in log if a["kind"] == "push"]
+    assert len(pushes) == runner.push.max_per_target == res.pushes and res.pushes_moved == 0
+    assert all(a["cause"] == "push_no_move" and a["executed"] for a in pushes)
+    assert res.end == "nothing_graspable" and res.attempts == 0 and res.loop_errors == 0
+
+
+def test_push_frees_a_box_on_the_mujoco_cell():
+    pytest.importorskip("mujoco")
+    from inference.sim.cell import SimCell
+
+    cfg = load_config(["perception=oracle", "record=false", "+cell.randomize_look=false"])
+    cell = SimCell.from_config(cfg)
+    try:
+        cell.reset(0, classes=["Lia"])
+        hx, hy, hz = cell.placements[0].spec.half_extents_m
+        adr = cell.model.joint("drug_1_free").qposadr[0]
+        cell.data.qpos[adr : adr + 7] = [0.05, WALL_Y - hy - 0.001, hz, 1, 0, 0, 0]
+        cell.data.qvel[:] = 0
+        cell.robot.wait(0.5)
+        pipe = build_pipeline(cfg, cell, cell.layout)
+        runner = EpisodeRunner(cell, pipe, OmegaConf.to_container(cfg, resolve=True))
+        p = pipe.perceive()
+        with pytest.raises(NothingFound):
+            pipe.choose_target(p)
+        y0 = cell.drug_positions()[0, 1]
+        runner.home = cell.layout.home
+        a = Attempt(0, 0)
+        assert execute_push(runner, a, EpisodeRecorder(None), p, {})
+        assert a.success and a.cause == "", a.detail
+        assert y0 - cell.drug_positions()[0, 1] > 0.03  # off the wall
+        target, _ = pipe.choose_target(pipe.perceive())  # now it has a collision-free grasp
+        assert target.instance.group_id == 1
+    finally:
+        cell.close()
