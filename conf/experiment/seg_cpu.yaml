@@ -24,6 +24,8 @@ model:
     momentum: 0.9
     nbs: 16
     warmup_epochs: 1.0     # 262 iterations of 2100 scenes (YOLOv5's 3 epochs were sized for 600 scenes)
+    warmup_bias_lr: 0.0    # ultralytics sets 0 with AdamW: an Adam step is ~lr in size, so a 0.1 bias lr moves
+                           # every bias by ~0.1 a step in the first iterations (YOLOv5's 0.1 was sized for SGD)
   compile: true            # measured 12.1 -> 14.2 img/s (YOLO-EASB-n, with channels_last)
   channels_last: true
   val:

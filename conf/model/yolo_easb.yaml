@@ -17,7 +17,9 @@ model:
     eca_gamma: 1.5         # paper Eq. 1
     eca_b: 1.0             # paper Eq. 1
     bifpn_eps: 1.0e-4      # paper Eq. 3
-    head: anchor           # anchor (YOLOv5-seg, paper Tables 1-2) | anchor_free (decoupled, DFL, TAL; YOLOv8-seg)
+    head: anchor_free      # anchor (YOLOv5-seg, paper Tables 1-2) | anchor_free (decoupled, DFL, TAL; YOLOv8-seg).
+                           # The default by measurement (issue 13 protocol, 25 min at 1 thread on p1500): test mask
+                           # mAP50 0.726 anchor_free vs 0.556 anchor. report=seg_ablation pins anchor (the paper's).
     reg_max: 16            # anchor_free: DFL bins per box side
   loss:                    # anchor head: YOLOv5-seg hyp.scratch-low
     box: 0.05

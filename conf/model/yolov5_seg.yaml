@@ -8,4 +8,5 @@ model:
   net:
     spp: sppf
     neck: fpn_pan
+    head: anchor           # YOLOv5-seg's own anchor head (the project default, yolo_easb, is anchor_free)
   export_name: yolov5_seg

@@ -13,9 +13,9 @@ seeds: [0, 1]
 # Two seeds at once on a 2-core machine (the runs are cached per variant/seed, so both share one report_dir):
 #   python -m evaluation report=seg_ablation report.seeds=[0] torch_threads=1 report_dir=R &
 #   python -m evaluation report=seg_ablation report.seeds=[1] torch_threads=1 report_dir=R; then report.seeds=[0,1]
-budget: [experiment=seg_cpu, trainer.max_epochs=2, trainer.max_time=null, trainer.check_val_every_n_epoch=2]
+budget: [experiment=seg_cpu, model.net.head=anchor, trainer.max_epochs=2, trainer.max_time=null, trainer.check_val_every_n_epoch=2]
 quick: false                          # true: quick_budget instead, a CPU smoke of the whole study
-quick_budget: [experiment=seg_smoke, trainer.max_epochs=2, data.limit_scenes=16]
+quick_budget: [experiment=seg_smoke, model.net.head=anchor, trainer.max_epochs=2, data.limit_scenes=16]
 runs_from: null                       # a folder of finished Hydra runs to score instead of training
 eval:                                 # how each best checkpoint is scored (as report=segmentation)
   data_root: ${paths.synth_default.root}
