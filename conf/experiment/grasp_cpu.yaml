@@ -6,7 +6,7 @@
 defaults:
   - override /trainer: cpu
 
-torch_threads: 1
+torch_threads: 2          # a quiet 2-core machine (1 thread was chosen when six jobs shared the cores)
 data:
   root: ${paths.data_dir}/synth/v2
   batch_size: 8
@@ -18,6 +18,8 @@ model:
       depth: 18
       backbone_width: 0.25
       width: 0.125
+      hasp_dropout: 0.1    # AFFGA's 0.5 / (0.5, 0.1) regularise a 256-channel decoder over 500 epochs; a 32-channel
+      head_dropout: [0.1, 0.0]  # one with a ~10-epoch budget gets less (a choice, not an A/B measurement)
     GRConvNet:             # channels 8 (published: 32): at 320x320 the 32-channel net is ~18 GMAC (0.4 fps in
       channels: 8          # onnxruntime here); 8 channels is ~1 GMAC, the compute class of the CPU IAFFGA-Net
 trainer:
