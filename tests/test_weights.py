@@ -74,6 +74,19 @@ def test_every_task_passes_the_card_check(tiny_models):
         assert card["task"] == {"srcnn": "super_resolution", "yolo_easb": "segmentation", "iaffga": "grasp"}[name]
 
 
+def test_anchor_free_segmenter_passes_the_card_check(tmp_path):
+    """The yolo_easb default head (no objectness column, one prediction per cell)."""
+    torch.manual_seed(0)
+    seg = SegmentationModule(net={"scale": "n", "head": "anchor_free"}, imgsz=64, export_size=(64, 96))
+    card = seg.export_onnx(tmp_path, "yolo_easb")
+    (tmp_path / "yolo_easb.json").write_text(json.dumps(card))
+    assert check_model(tmp_path / "yolo_easb.onnx")["head"] == "anchor_free"
+    card["objectness"] = True
+    (tmp_path / "yolo_easb.json").write_text(json.dumps(card))
+    with pytest.raises(ModelCardError, match="objectness True"):
+        check_model(tmp_path / "yolo_easb.onnx")
+
+
 def test_export_records_recipe_test_metrics_and_commit(tiny_models):
     card = json.loads(tiny_models["srcnn"].with_suffix(".json").read_text())
     assert card["recipe"] == "python -m training model=srcnn experiment=sr_default data.root=data/synth/w12"
