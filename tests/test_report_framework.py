@@ -60,13 +60,18 @@ class FakePipeline:
         st = next(s for s in self.by_id.values() if s.rgb.shape == frame.rgb.shape and np.array_equal(s.rgb, frame.rgb))
         if st.scene_dir.name == "scene_000001":
             raise NothingFound("no drug")
-        return SimpleNamespace(st=st, timings_ms={"capture": 5.0, "segmentation": 2.0, "selection": 1.0})
+        # ranked: drug 2 first (its top-1 has no positive), drug 1 second (the one the 3-D checks let through)
+        instances = [Instance(t.mask, "Ban") for t in st.targets]
+        return SimpleNamespace(st=st, instances=instances, ranking=[1, 0],
+                               timings_ms={"capture": 5.0, "segmentation": 2.0, "selection": 1.0})  # fmt: skip
 
     def choose_target(self, p):
         from types import SimpleNamespace
 
-        inst = Instance(p.st.targets[0].mask, "Ban")
-        return SimpleNamespace(instance=inst, grasp2d=positive_grasp(p.st)), {"grasp": 3.0, "pose": 0.5}
+        return SimpleNamespace(instance=p.instances[0], grasp2d=positive_grasp(p.st)), {"grasp": 3.0, "pose": 0.5}
+
+    def _grasps_on(self, p, inst):
+        return [positive_grasp(p.st)]
 
 
 def test_row_counts_every_scene_and_resumes(scenes, tmp_path):
@@ -78,9 +83,10 @@ def test_row_counts_every_scene_and_resumes(scenes, tmp_path):
     cache = tmp_path / "row.jsonl"
     recs = run_row(FakePipeline(by_id), ids, rc, cache, "row")
     assert [r["outcome"] for r in recs] == ["correct", "no_grasp"]
+    assert [r["top1_outcome"] for r in recs] == ["no_positive", "no_grasp"]  # top-ranked drug 2 has no positive
     assert recs[0]["timings_ms"] == {"segmentation": 2.0, "selection": 1.0, "grasp": 3.0, "pose": 0.5}
     assert "no drug" in recs[1]["reason"]
     s = summarise_row(recs)
-    assert s["acc"] == 0.5 and s["n"] == 2 and s["stages"]["grasp"]["median_ms"] == 3.0
+    assert s["acc"] == 0.5 and s["acc_top1"] == 0.0 and s["n"] == 2 and s["stages"]["grasp"]["median_ms"] == 3.0
     again = run_row(None, ids, rc, cache, "row")  # every scene cached: nothing is run again
     assert [r["outcome"] for r in again] == ["correct", "no_grasp"]

@@ -7,6 +7,7 @@
 # drug, or a target without a positive counts as a miss. Per-scene results are cached (resumable).
 module: framework
 data_root: ${paths.data_dir}/synth/v2
+auto_generate: ${paths.synth_default}   # missing default data_root -> generated on first use; null: never
 split: test
 limit_scenes: null          # the first N test scenes (null: all)
 models_dir: null            # null: models/ when it holds every card, else the shipped weights/
@@ -14,8 +15,10 @@ models_dir: null            # null: models/ when it holds every card, else the s
 models: {}                  # e.g. {grasp: iaffga.json}: overrides of pipeline.models
 threads: 2                  # onnxruntime intra-op threads (Table 4 time per frame on 2 threads)
 match_iou: 0.5              # a selected mask is a drug when its IoU with that drug's visible mask is >= this
-rows:                       # row name -> conf/pipeline/<name>.yaml
-  IAFFGA: grasp_only
+rows:                       # row name -> conf/pipeline/<name>.yaml, or {pipeline, models: {role: card}}
+  IAFFGA:                   # the letterboxed full scene: a crop-trained net (data.form=crop) sees drugs at half
+    pipeline: grasp_only    # scale there; report.rows.IAFFGA.models.grasp=<card> scores a data.form=scene net
+    models: {grasp: null}
   YOLO-EASB + IAFFGA: no_sr
   SRCNN (frame) + YOLO-EASB + IAFFGA: paper
   SRCNN (crop) + YOLO-EASB + IAFFGA: sr_crop

@@ -8,6 +8,7 @@ defaults:
 module: quick
 smoke: true
 out: ${paths.output_root}/reports/quick
+data_root: null              # set to the tiny set it generates (never the default set)
 work_dir: null               # null: a fresh temp folder (data + models), removed at the end
 n_scenes: 6                  # tiny synthetic set: 2 train / 2 val / 2 test
 max_drugs: 3

@@ -76,8 +76,17 @@ class ReplayCamera:
         return self.frame
 
 
-def needed_models(pipeline_name: str, rc) -> dict[str, Path]:
-    """The model cards a row needs: {role: card path}, from ``rc.models_dir`` and ``rc.models``."""
+def row_spec(row) -> tuple[str, dict]:
+    """(pipeline name, model overrides) of a ``report.rows`` value: a pipeline name or {pipeline, models}."""
+    if isinstance(row, str):
+        return row, {}
+    if "pipeline" not in row:
+        raise ConfigError(f"report.rows: {dict(row)} needs a `pipeline` (a conf/pipeline name)")
+    return str(row["pipeline"]), {k: str(v) for k, v in dict(row.get("models") or {}).items() if v}
+
+
+def needed_models(pipeline_name: str, rc, row_models: dict | None = None) -> dict[str, Path]:
+    """The model cards a row needs: {role: card path}, from ``rc.models_dir``, ``rc.models`` and the row's own."""
     cfg = compose("infer", [f"pipeline={pipeline_name}"]).pipeline
     stages = cfg.get("stages") or {}
     where = (stages.get("sr") or {}).get("where", "off")
@@ -87,21 +96,22 @@ def needed_models(pipeline_name: str, rc) -> dict[str, Path]:
     if where not in (False, None, "off"):
         need.add("sr")
     root = Path(resolve_models_dir(rc.models_dir))
-    names = {**MODEL_KEYS, **dict(rc.get("models") or {})}
+    names = {**MODEL_KEYS, **dict(rc.get("models") or {}), **(row_models or {})}
     return {k: Path(names[k]) if Path(names[k]).is_absolute() else root / names[k] for k in sorted(need)}
 
 
 def missing_models(rc) -> list[str]:
     """Every model card a configured row needs that does not exist (empty: all there)."""
     out = []
-    for pipe in rc.rows.values():
-        for role, card in needed_models(str(pipe), rc).items():
+    for row in rc.rows.values():
+        pipe_name, row_models = row_spec(row)
+        for role, card in needed_models(pipe_name, rc, row_models).items():
             if not card.is_file() and f"{role}: {card}" not in out:
                 out.append(f"{role}: {card}")
     return out
 
 
-def build_pipeline(pipeline_name: str, rc):
+def build_pipeline(pipeline_name: str, rc, row_models: dict | None = None):
     """A learned-perception ``Pipeline`` of ``conf/pipeline/<pipeline_name>.yaml`` without a robot."""
     from inference.pipeline import Pipeline
     from sim_datagen.catalog import load_catalog
@@ -109,7 +119,7 @@ def build_pipeline(pipeline_name: str, rc):
     cfg = compose("infer", [f"pipeline={pipeline_name}", "perception=learned"])
     pcfg = OmegaConf.to_container(cfg.pipeline, resolve=True)
     pcfg["perception"] = "learned"
-    cards = needed_models(pipeline_name, rc)
+    cards = needed_models(pipeline_name, rc, row_models)
     pcfg["models"] = {"dir": resolve_models_dir(rc.models_dir), "threads": int(rc.threads),
                       **{k: str(cards.get(k, "")) or None for k in MODEL_KEYS}}  # fmt: skip
     pcfg.setdefault("grasp", {})["tray_size_m"] = list(cfg.sim.tray_size_m)
@@ -177,6 +187,7 @@ def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
             t0 = time.perf_counter()
             rec = {"scene": st.scene_dir.name}
             timings: dict[str, float] = {}
+            p = None
             try:
                 p = pipe.perceive()
                 timings = dict(p.timings_ms)
@@ -190,6 +201,11 @@ def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
             rec["total_ms"] = (time.perf_counter() - t0) * 1e3 - timings.get("capture", 0.0)
             rec["timings_ms"] = {k: v for k, v in timings.items() if k != "capture"}
             rec |= judge_pick(st.targets, mask, grasp, float(rc.match_iou))
+            if p is not None:  # the detector's top-1 on the top-ranked target, before the 3-D checks (not timed)
+                top_mask, top = top1_before_checks(pipe, p)
+                rec["top1_outcome"] = judge_pick(st.targets, top_mask, top, float(rc.match_iou))["outcome"]
+            else:
+                rec["top1_outcome"] = "no_grasp"
             if grasp is not None:
                 rec["grasp"] = {"center_px": list(map(float, grasp.center_px)), "angle_rad": float(grasp.angle_rad),
                                 "width_px": float(grasp.width_px)}  # fmt: skip
@@ -197,6 +213,16 @@ def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
             fh.flush()
             done[rec["scene"]] = rec
     return [done[s] for s in scenes]
+
+
+def top1_before_checks(pipe, p):
+    """(mask, grasp) of the detector's best grasp on the top-ranked instance (the scene with segmentation off),
+    before the 3-D pose and tray-wall checks: what the rectangle metric alone says of the detector."""
+    inst = p.instances[p.ranking[0]] if p.instances and p.ranking else None
+    if p.instances and inst is None:
+        return None, None
+    grasps = pipe._grasps_on(p, inst)
+    return (None if inst is None else inst.mask), (grasps[0] if grasps else None)
 
 
 def summarise_row(records: list[dict]) -> dict:
@@ -210,7 +236,9 @@ def summarise_row(records: list[dict]) -> dict:
         if v:
             stage[s] = {"median_ms": float(np.median(v)), "p95_ms": float(np.percentile(v, 95))}
     tot = [r["total_ms"] for r in records]
+    top1 = sum(r.get("top1_outcome") == "correct" for r in records)
     return {"n": n, "correct": outcomes.get("correct", 0), "acc": outcomes.get("correct", 0) / max(n, 1),
+            "acc_top1": top1 / max(n, 1),
             "outcomes": outcomes, "stages": stage,
             "total_ms": {"median": float(np.median(tot)), "p95": float(np.percentile(tot, 95))} if tot else {}}  # fmt: skip
 
@@ -222,15 +250,22 @@ def render(rows: dict[str, dict], rc, n_scenes: int) -> str:
         f"{n_scenes} {rc.split} scenes of `{rc.data_root}`, models of `{resolve_models_dir(rc.models_dir)}`, onnxruntime on {rc.threads} "
         "threads. Accuracy: the chosen grasp on the chosen target correct by the rectangle metric against that "
         "drug's positive rectangles; every scene counts (no grasp = miss). Time: wall per frame from the frame to "
-        "the 3-D grasp (capture excluded), median / p95.",
+        "the 3-D grasp (capture excluded), median / p95. *Predict* judges the grasp the pipeline would execute (the "
+        "first of its ranked targets and top-k grasps that passes the 3-D pose, stroke and tray-wall checks); "
+        "*top-1 before the 3-D checks* judges the detector's best grasp on the top-ranked target (the rectangle "
+        "metric alone). IAFFGA alone runs the grasp net on the letterboxed scene: a net trained on target crops "
+        "(`data.form=crop`) sees drugs at half their crop scale there; score a scene-trained net (`data.form=scene`) "
+        "with `report.rows.IAFFGA.models.grasp=<its card>`.",
         "",
-        "| Method | pipeline | Predict (%) | correct / scenes | time / s (median) | p95 / s |",
-        "|---|---|---:|---:|---:|---:|",
+        "| Method | pipeline | Predict (%) | correct / scenes | top-1 before the 3-D checks (%) | time / s (median) "
+        "| p95 / s |",
+        "|---|---|---:|---:|---:|---:|---:|",
     ]
     for name, r in rows.items():
         t = r["summary"]["total_ms"]
         lines.append(f"| {name} | `{r['pipeline']}` | {100 * r['summary']['acc']:.1f} | {r['summary']['correct']} / "
-                     f"{r['summary']['n']} | {t.get('median', float('nan')) / 1e3:.3f} | "
+                     f"{r['summary']['n']} | {100 * r['summary'].get('acc_top1', float('nan')):.1f} | "
+                     f"{t.get('median', float('nan')) / 1e3:.3f} | "
                      f"{t.get('p95', float('nan')) / 1e3:.3f} |")  # fmt: skip
     lines += ["", "**Outcomes per frame**", "", "| Method | " + " | ".join(OUTCOMES) + " |",
               "|---" * (len(OUTCOMES) + 1) + "|"]  # fmt: skip
@@ -301,8 +336,9 @@ def run(cfg: DictConfig) -> Path:
         )
     scenes = read_split(root, rc.split)[: rc.limit_scenes or None]
     rows = {}
-    for name, pipe_name in rc.rows.items():
-        pipe = build_pipeline(str(pipe_name), rc)
+    for name, row in rc.rows.items():
+        pipe_name, row_models = row_spec(row)
+        pipe = build_pipeline(pipe_name, rc, row_models)
         records = run_row(pipe, scenes, rc, out / f"{pipe_name}.jsonl", desc=str(name))
         rows[str(name)] = {"pipeline": str(pipe_name), "summary": summarise_row(records)}
         s = rows[str(name)]["summary"]

@@ -90,6 +90,7 @@ def framework(d: dict) -> dict:
     by_pipe = {r["pipeline"]: r["summary"] for r in d["rows"].values()}
     for p, s in by_pipe.items():
         out[f"framework.{p}.acc"] = _pct(s["acc"])
+        out[f"framework.{p}.acc_top1"] = _pct(s.get("acc_top1"))
         if s.get("total_ms"):
             out[f"framework.{p}.time_s"] = s["total_ms"]["median"] / 1e3
 
