@@ -229,10 +229,15 @@ def test_shipped_weights_load_and_match_their_cards():
 @pytest.mark.parametrize("fp16", ["auto", "always"])
 def test_make_weights_from_a_trained_checkpoint_installs_a_checked_model(tmp_path, fp16, capsys):
     """--checkpoint srcnn=PATH: no data or training step; export, card finalised, fp16 when asked, installed."""
+    from datasets.splits import split_files_digest
     from training.export import main as export_main
 
-    ckpt = _checkpoint_in_run(_sr_module(), tmp_path / "run")
-    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "splits").mkdir(parents=True)
+    for split in ("train", "val", "test"):
+        (tmp_path / "data" / "splits" / f"{split}.txt").write_text(f"scene_{split}\n")
+    module = _sr_module()
+    module.card_extras["data_version"] = f"data (pairs@{split_files_digest(tmp_path / 'data')}; splits 1/1/1)"
+    ckpt = _checkpoint_in_run(module, tmp_path / "run")
     plan = Plan(data=tmp_path / "data", n_scenes=3000, seed=0, runs=tmp_path / "runs", out=tmp_path / "weights",
                 fp16=fp16, models=("srcnn",), checkpoints={"srcnn": ckpt})  # fmt: skip
     ran = []
@@ -250,3 +255,16 @@ def test_make_weights_from_a_trained_checkpoint_installs_a_checked_model(tmp_pat
     assert card["precision"] == ("fp16" if fp16 == "always" else "fp32")
     assert ("fp16_max_abs_diff" in card) is (fp16 == "always")
     assert "weights/: srcnn.onnx, srcnn.json" in capsys.readouterr().out.replace(str(tmp_path) + "/", "")
+
+
+def test_make_weights_refuses_a_data_record_that_is_not_the_training_set(tmp_path):
+    from datasets.errors import ConfigError
+    from training.export import main as export_main
+
+    ckpt = _checkpoint_in_run(_sr_module(), tmp_path / "run")  # data_version: synth/w12 (pairs@0123abcd; ...)
+    (tmp_path / "v2" / "splits").mkdir(parents=True)
+    plan = Plan(data=tmp_path / "v2", seed=0, runs=tmp_path / "runs", out=tmp_path / "weights", models=("srcnn",),
+                checkpoints={"srcnn": ckpt})  # fmt: skip
+    with pytest.raises(ConfigError, match=r"--data .*v2: srcnn was trained on synth/w12"):
+        build(plan, run=lambda cmd, check: export_main(cmd[3:]))
+    assert not (tmp_path / "weights").exists()

@@ -186,6 +186,17 @@ def build(plan: Plan, dry_run: bool = False, run=subprocess.run) -> list[list[st
     half = plan.fp16 == "always" or (plan.fp16 == "auto" and total_mb > plan.max_mb)
     data = data_record(plan)
     built_by = "make weights: python scripts/make_weights.py " + shlex.join(sys.argv[1:])
+    for name in plan.models:  # the card's own data version (root@digest) must be the set recorded beside it
+        version = str(json.loads((staging / f"{name}.json").read_text()).get("data_version", ""))
+        root = Path(plan.data).resolve()
+        same = (data["split_files_digest"], str(root), f"{root.parent.name}/{root.name} (")  # digest, seg/grasp, SR
+        if not any(key in version for key in same):
+            from datasets.errors import ConfigError
+
+            raise ConfigError(
+                f"--data {plan.data}: {name} was trained on {version or 'an unknown set'}, not on this set (split-file "
+                f"digest {data['split_files_digest']}); pass the --data/--seed/--n-scenes of the set it was trained on"
+            )
     for name in plan.models:
         extra = {"fp16_max_abs_diff": to_fp16(staging / f"{name}.onnx")} if half else {}
         finalise_card(staging / f"{name}.json", data, "fp16" if half else "fp32", built_by, **extra)
@@ -244,4 +255,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: step failed ({err.returncode}): {shlex.join(err.cmd)}; re-run `make weights` to resume",
               file=sys.stderr)  # fmt: skip
         return 1
+    except (ValueError, OSError) as err:  # ConfigError / DataError / ModelCardError and missing files
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     return 0
