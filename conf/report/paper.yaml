@@ -24,7 +24,6 @@ train_studies: true          # false: Tables 2 and 3 (rows) report their unfinis
 reuse: []                    # sections read from an earlier run of this out folder instead of re-run
 order: [segmentation, seg_ablation, grasp, super_resolution, framework, planner, picking]
 claims_file: null            # null: conf/claims/paper.yaml
-flat_tol: 0.005              # a curve has flattened when its last two validations differ by <= this (0.5 points)
 commands:                    # how each missing input is made (printed in the report); `make weights` makes all models
   data: python -m sim_datagen out={data_root} n_scenes=3000 seed=0
   segmenter: "make weights, or: python -m training model=yolo_easb experiment=seg_cpu; python -m training.export

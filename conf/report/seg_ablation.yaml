@@ -16,6 +16,7 @@ seeds: [0, 1]
 budget: [experiment=seg_cpu, model.net.head=anchor, trainer.max_epochs=2, trainer.max_time=null, trainer.check_val_every_n_epoch=2]
 quick: false                          # true: quick_budget instead, a CPU smoke of the whole study
 quick_budget: [experiment=seg_smoke, model.net.head=anchor, trainer.max_epochs=2, data.limit_scenes=16]
+flat_tol: 0.005                       # a run's curve has flattened when its last two validations differ by <= this
 runs_from: null                       # a folder of finished Hydra runs to score instead of training
 eval:                                 # how each best checkpoint is scored (as report=segmentation)
   data_root: ${paths.synth_default.root}

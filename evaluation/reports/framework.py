@@ -308,7 +308,7 @@ def figure(rows: dict[str, dict], path: Path) -> Path:
     b.set_xlabel("median wall ms per stage")
     b.set_yticks([])
     b.invert_yaxis()
-    b.legend(fontsize=8, loc="lower right")
+    b.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.suptitle("Table 4: the multi-stage framework per frame")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

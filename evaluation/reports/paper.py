@@ -24,7 +24,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from evaluation.reports import claims as claims_mod
 from evaluation.reports.grasp import uptime, write_atomic
-from evaluation.reports.paper_measures import curve_status, measured_values
+from evaluation.reports.paper_measures import measured_values
 
 TITLES = {
     "segmentation": "Table 1: YOLO-EASB instance segmentation per drug",
@@ -173,10 +173,14 @@ def run_section(cfg: DictConfig, name: str, out: Path) -> dict:
     except Exception as err:  # a failing section is reported; the others still run
         return {"status": "failed", "error": f"{type(err).__name__}: {err}", "trace": traceback.format_exc(limit=4)}
     notes = [updates[k] for k in ("note", "study_disabled") if k in updates]
-    return {"status": "ok", "md": Path(md_path).read_text(), "notes": notes}
+    md = Path(md_path).read_text()
+    unlinked = [f.name for f in sorted((out / name).glob("*.png")) if f"({f.name})" not in md]
+    if unlinked:  # every figure of the section is on the page
+        md += "\n" + "\n".join(f"![{f}]({f})" for f in unlinked) + "\n"
+    return {"status": "ok", "md": md, "notes": notes}
 
 
-def render(rc, out: Path, sections: dict, rows: list[dict], flat: list[dict]) -> str:
+def render(rc, out: Path, sections: dict, rows: list[dict]) -> str:
     smoke = bool(rc.smoke)
     lines = ["# PharmaGrasp: the paper's tables reproduced", ""]
     if smoke:
@@ -200,13 +204,6 @@ def render(rc, out: Path, sections: dict, rows: list[dict], flat: list[dict]) ->
             lines += [f"**Failed**: `{s['error']}`", "", "```", s["trace"].strip(), "```", ""]
             continue
         lines += [f"- {n}" for n in s.get("notes", [])] + ([""] if s.get("notes") else [])
-        if name == "seg_ablation" and flat:
-            lines += ["**Did each run's validation curve flatten?** (last two validations of the monitored metric; "
-                      f"flattened when they differ by <= {rc.flat_tol})", "",
-                      "| run | validations | last | previous | change | flattened |", "|---|---:|---:|---:|---:|---|"]  # fmt: skip
-            for f in flat:
-                lines.append(f"| {f['run']} | {f['n']} | {f['last']} | {f['previous']} | {f['change']} | {f['flat']} |")
-            lines.append("")
         lines += [demote(s["md"], name), ""]
     lines += ['<a id="claims"></a>', "", claims_mod.render(rows, smoke=smoke)]
     return "\n".join(lines) + "\n"
@@ -236,10 +233,9 @@ def run(cfg: DictConfig) -> Path:
         if n in missing:
             missing[alias] = missing[n]  # the measure keys of these sections are shorter than their names
     measured = measured_values(out, [n for n, s in sections.items() if s["status"] in ("ok", "reused")])
-    flat = curve_status(out / "seg_ablation" / "runs", float(rc.flat_tol)) if "seg_ablation" in sections else []
     rows = claims_mod.judge_all(claims, measured, missing)
     write_atomic(out / "claims.json", json.dumps({"measured": measured, "claims": rows}, indent=2, default=str))
-    md = render(rc, out, sections, rows, flat)
+    md = render(rc, out, sections, rows)
     write_atomic(out / "paper.md", md)
     print(claims_mod.render(rows, smoke=bool(rc.smoke)))
     for n, s in sections.items():

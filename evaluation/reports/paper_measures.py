@@ -157,11 +157,11 @@ def measured_values(out: Path, sections: list[str]) -> dict:
     return values
 
 
-def curve_status(runs_dir: Path, tol: float) -> list[dict]:
+def curve_status(run_dirs: list[Path], tol: float) -> list[dict]:
     """Per study run: its validations of the monitored metric (metrics.csv) and whether the last two differ by
     at most ``tol`` (flattened); one validation -> "unknown (one validation)"."""
     out = []
-    for run in sorted(p for p in runs_dir.glob("*") if p.is_dir()) if runs_dir.is_dir() else []:
+    for run in run_dirs:
         vals: list[float] = []
         for f in sorted(run.glob("**/metrics.csv")):
             with open(f, newline="") as fh:
@@ -180,3 +180,15 @@ def curve_status(runs_dir: Path, tol: float) -> list[dict]:
                 row["last"] = f"{vals[-1]:.4f}"
         out.append(row)
     return out
+
+
+def render_curves(rows: list[dict], tol: float) -> str:
+    lines = [
+        "**Did each run's validation curve flatten?** (the last two validations of the monitored metric in the "
+        f"run's metrics.csv; flattened when they differ by <= {tol})",
+        "",
+        "| run | validations | last | previous | change | flattened |",
+        "|---|---:|---:|---:|---:|---|",
+    ]
+    lines += [f"| {f['run']} | {f['n']} | {f['last']} | {f['previous']} | {f['change']} | {f['flat']} |" for f in rows]
+    return "\n".join(lines) + "\n"

@@ -131,6 +131,31 @@ def render(results: dict[str, dict], rc) -> str:
     return "\n".join(lines)
 
 
+def figure(results: dict[str, dict], path: Path) -> Path:
+    """Picked / presented per drug (the paper's x/10 scale) for each perception."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    classes = [c for c in PAPER_ORDER if any(c in r["per_class"] for r in results.values())]
+    fig, ax = plt.subplots(figsize=(9, 3.2))
+    width = 0.8 / max(len(results), 1)
+    for k, (perception, r) in enumerate(results.items()):
+        pc = r["per_class"]
+        vals = [per_ten(pc[c][0], pc[c][2]) if c in pc else np.nan for c in classes]
+        ax.bar(np.arange(len(classes)) + k * width, vals, width, label=f"perception={perception}")
+    ax.set_xticks(np.arange(len(classes)) + width * (len(results) - 1) / 2, classes)
+    ax.set_ylim(0, 10.5)
+    ax.set_ylabel("picked per 10 presented")
+    ax.set_title("Table 5: simulated picking per drug")
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def run(cfg: DictConfig) -> Path:
     rc = cfg.report
     out = Path(str(cfg.report_dir))
@@ -148,7 +173,7 @@ def run(cfg: DictConfig) -> Path:
             run_episodes(rc, perception, run_dir)
         results[perception] = summarise(run_dir)
     write_atomic(out / "picking.json", json.dumps(results, indent=2))
-    md = render(results, rc)
+    md = render(results, rc) + f"\n![Table 5]({figure(results, out / 'picking.png').name})\n"
     write_atomic(out / "picking.md", md)
     print(md)
     return out / "picking.md"

@@ -290,8 +290,13 @@ def run(cfg: DictConfig) -> Path:
                 per_run.setdefault(name, []).append(score_run(name, int(seed), ckpt, samples, rc, cache))
     order = [n for n in rc.variants if n in per_run] + [n for n in per_run if n not in rc.variants]
     agg = aggregate({n: per_run[n] for n in order})
-    md = render(agg, rc, budget, len(samples))
-    write_atomic(report_dir / "seg_ablation.json", json.dumps({"aggregate": agg, "runs": per_run}, indent=2))
+    from evaluation.reports.paper_measures import curve_status, render_curves
+
+    tol = float(rc.get("flat_tol", 0.005))
+    curves = curve_status([Path(r["checkpoint"]).parent.parent for n in order for r in per_run[n]], tol)
+    md = render(agg, rc, budget, len(samples)) + "\n" + render_curves(curves, tol)
+    write_atomic(report_dir / "seg_ablation.json",
+                 json.dumps({"aggregate": agg, "runs": per_run, "curves": curves}, indent=2))  # fmt: skip
     write_atomic(report_dir / "seg_ablation.md", md)
     print(md)
     return report_dir / "seg_ablation.md"
