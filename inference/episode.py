@@ -230,7 +230,7 @@ class EpisodeRunner:
             rec.event(a.cause + ": " + a.detail)
             self._return_to_tray(a, rec)
             return
-        robot.open_gripper(None)
+        getattr(robot, "command_gripper", robot.open_gripper)(None)  # the release: the jaws open while it falls
         self._hold(self.settle_s)
         self._retreat(a, rec, plan)
         in_box = set(self.cell.objects_in_box())

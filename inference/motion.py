@@ -118,6 +118,9 @@ class MotionPlanner:
         params: MotionParams | None = None,
         place_height_m: float = 0.08,
         tray_rim_z: float = 0.04,
+        tray_size_m=None,
+        box_inner_m=None,
+        box_yaw_rad: float = 0.0,
     ):
         self.planner = planner
         self.kin = kinematics
@@ -130,6 +133,11 @@ class MotionPlanner:
             place_height_m
         )  # TCP above the box floor at the release (conf/robot/ur5.yaml)
         self.tray_rim_z = float(tray_rim_z)
+        # the tray's inner floor and the box's inner size (world x-y): with both known, the lift-off and set-down
+        # are low wherever the hanging drug's path clears the rims anyway (``_drug_clears_rims``)
+        self.tray_half = None if tray_size_m is None else np.asarray(tray_size_m, float) / 2
+        self.box_half = None if box_inner_m is None else np.asarray(box_inner_m, float) / 2
+        self.box_R = rot_z(box_yaw_rad)[:2, :2]
         self.p = params or MotionParams()
         self.limits = planner.limits
 
@@ -207,27 +215,38 @@ class MotionPlanner:
             hang = min(hang, float(drug_size_m))
         g_w = T_world_grasp
         clear = hang + self.p.rim_clearance_m
-        lift_w = up(g_w, max(self.p.lift_m, self.tray_rim_z + clear - g_w[2, 3]))
         place_w = self.place_pose_world(g_w, hang, slot)
-        set_w = up(place_w, max(self.p.set_down_m, self.box_rim_z + clear - place_w[2, 3]))
-        # retreat_m = 0: no retreat (a hold at the place pose; the next approach rises out of the box)
-        rise = max(self.p.retreat_m, self.box_rim_z + 0.02 + 0.03 - place_w[2, 3]) if self.p.retreat_m > 0 else 0.0
-        retreat_w = up(place_w, rise)
-        g_b, lift_b = self.to_base(g_w), self.to_base(lift_w)
-        place_b, set_b, retreat_b = self.to_base(place_w), self.to_base(set_w), self.to_base(retreat_w)
+        # the conservative heights: the drug's bottom over the tray wall at lift-off, over the box rim at set-down
+        high = (
+            max(self.p.lift_m, self.tray_rim_z + clear - g_w[2, 3]),
+            max(self.p.set_down_m, self.box_rim_z + clear - place_w[2, 3]),
+        )
+        low = (self.p.lift_m, self.p.set_down_m)
         q_approach, (start_b, via_b, pre_b) = self.approach_waypoints(q_start, g_w)
         q_grasp = q_approach[-1]
-        q_lift = self.ik(lift_b, q_grasp)
-        q_set = self.ik(set_b, q_lift)
-        q_place = self.ik(place_b, q_set)
+        g_b, place_b = self.to_base(g_w), self.to_base(place_w)
+        reach = 0.07 if drug_size_m is None else 0.5 * float(drug_size_m) + 0.01
+        known = self.tray_half is not None and self.box_half is not None
+        for lift_dz, set_dz in [low, high] if known and low != high else [high]:
+            lift_b, set_b = self.to_base(up(g_w, lift_dz)), self.to_base(up(place_w, set_dz))
+            q_lift = self.ik(lift_b, q_grasp)
+            q_set = self.ik(set_b, q_lift)
+            q_place = self.ik(place_b, q_set)
+            q_transfer = np.stack([q_grasp, q_lift, q_set, q_place])
+            transfer = self.plan(q_transfer, "transfer")
+            if (lift_dz, set_dz) == high or self._drug_clears_rims(transfer[0], hang, reach):
+                break
+        # retreat_m = 0: no retreat (a hold at the place pose; the next approach rises out of the box)
+        rise = max(self.p.retreat_m, self.box_rim_z + 0.02 + 0.03 - place_w[2, 3]) if self.p.retreat_m > 0 else 0.0
+        retreat_b = self.to_base(up(place_w, rise))
         wp = {
             "approach": q_approach,
-            "transfer": np.stack([q_grasp, q_lift, q_set, q_place]),
+            "transfer": q_transfer,
             "retreat": self._line(place_b, retreat_b, q_place) if rise > 0 else np.stack([q_place] * 4),
         }
         trajs, walls = {}, {}
         for name, q in wp.items():
-            trajs[name], walls[name] = self.plan(q, name)
+            trajs[name], walls[name] = transfer if name == "transfer" else self.plan(q, name)
         return PickPlan(
             trajs["approach"],
             trajs["transfer"],
@@ -246,6 +265,18 @@ class MotionPlanner:
             walls,
             {k: float(t.duration) for k, t in trajs.items()},
         )
+
+    def _drug_clears_rims(self, traj, hang: float, reach: float, n: int = 96) -> bool:
+        """Does the drug hanging ``hang`` below the TCP, ``reach`` around it, keep ``rim_clearance_m`` above the
+        tray's and the box's rims wherever it is not wholly inside the one or the other, along ``traj``?"""
+        t = np.linspace(0.0, traj.duration, n)
+        P = np.array([(self.T_world_base @ self.kin.forward(q))[:3, 3] for q in traj.sample(t)[0]])
+        in_tray = np.all(np.abs(P[:, :2]) <= self.tray_half - reach, axis=1)
+        b = (P[:, :2] - self.box_place_world[:2]) @ self.box_R  # box frame
+        in_box = np.all(np.abs(b) <= self.box_half - reach, axis=1)
+        over = ~(in_tray | in_box)
+        top = max(self.tray_rim_z, self.box_rim_z) + self.p.rim_clearance_m
+        return bool(np.all(P[over, 2] - hang >= top))
 
     def highest_time(self, traj, t0: float, t1: float, n: int = 64) -> float:
         """The time in [t0, t1] at which the planned TCP is highest in the world (where the loop judges the lift)."""

@@ -25,6 +25,7 @@ import numpy as np
 
 from .grasp_pose import GraspPoseError, footprint_world, pixel_to_world, robust_depth, tcp_rotation
 from .kinematics import pose
+from .motion import TimeWindow
 
 # inward normals of the tray walls (world x-y) and which coordinate / sign each wall bounds
 WALLS = (("x+", 0, 1.0), ("x-", 0, -1.0), ("y+", 1, 1.0), ("y-", 1, -1.0))
@@ -219,9 +220,19 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
     a.executed = True
     k = None if action.group_id is None else action.group_id - 1
     p0 = runner.cell.drug_positions()[k].copy() if k is not None else None
-    robot.close_gripper()
-    for name in ("push_approach", "drag", "push_back"):
-        traj = getattr(plan, name.replace("push_", ""))
+    # the jaws close at the approach's highest point: closing them at the start (the place pose) would grab a
+    # drug in the box
+    ap = plan.approach
+    t_high = motion.highest_time(ap, 0.0, float(ap.knots[2])) if hasattr(ap, "knots") else 0.0
+    parts = [("push_approach", TimeWindow(ap, 0.0, t_high)), ("close", None),
+             ("push_approach", TimeWindow(ap, t_high, ap.duration, settle=True)), ("drag", plan.drag),
+             ("push_back", plan.back)]
+    for name, traj in parts:
+        if name == "close":
+            getattr(robot, "command_gripper", lambda w: robot.close_gripper())(0.0)
+            continue
+        if traj.duration < 1e-6:
+            continue
         if name == "push_back":  # from where the arm is: pressing on the drug leaves it a little off the plan
             wp = plan.waypoints[name].copy()
             wp[0] = robot.state().q
@@ -231,8 +242,9 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
                 a.cause, a.detail = "push_plan_infeasible", a.detail + f"; {err}"
                 runner._recover(rec)
                 break
+        why = a.detail
         if not runner._run(a, rec, name, traj):
-            a.cause = "push_" + a.cause
+            a.cause, a.detail = "push_" + a.cause, f"{why}; {a.detail}"
             runner._recover(rec)
             break
     if p0 is not None:

@@ -74,6 +74,9 @@ def build_pipeline(cfg: DictConfig, cell, layout, faults_seed: int = 0) -> Pipel
         params=MotionParams.from_config(cfg.pipeline.get("motion")),
         place_height_m=layout.place_height_m,
         tray_rim_z=float(cfg.sim.tray_wall_height_m),
+        tray_size_m=list(cfg.sim.tray_size_m),
+        box_inner_m=list(box.inner_size_m),
+        box_yaw_rad=float(np.deg2rad(box.yaw_deg)),
     )
     faults = FaultInjector.from_config(OmegaConf.to_container(cfg.faults, resolve=True), seed=faults_seed)
     pcfg = OmegaConf.to_container(cfg.pipeline, resolve=True)
