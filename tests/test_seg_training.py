@@ -125,7 +125,9 @@ def _module(cfg):
 
 def test_overfit_one_batch_loss_decreases(tiny_root):
     torch.manual_seed(0)
-    cfg = compose_cfg(["model=yolo_easb", "experiment=seg_smoke", f"data.root={tiny_root}", "data.imgsz=128"])
+    cfg = compose_cfg(
+        ["model=yolo_easb", "model.net.head=anchor", "experiment=seg_smoke", f"data.root={tiny_root}", "data.imgsz=128"]
+    )
     module = _module(cfg)
     dm = SegDataModule(root=str(tiny_root), imgsz=128, batch_size=4, num_workers=0, aug={"mosaic": 0.0})
     dm.setup("fit")
@@ -148,7 +150,9 @@ def test_two_optimizer_steps_then_export(tiny_root, tmp_path):
     """Lightning fit through the module's own SGD/warm-up/accumulation: loss finite, EMA updated, ONNX card."""
     import lightning as L
 
-    cfg = compose_cfg(["model=yolo_easb", "experiment=seg_smoke", f"data.root={tiny_root}", "data.imgsz=128"])
+    cfg = compose_cfg(
+        ["model=yolo_easb", "model.net.head=anchor", "experiment=seg_smoke", f"data.root={tiny_root}", "data.imgsz=128"]
+    )
     with open_dict(cfg):
         cfg.model.optim.nbs = 2  # batch 2 -> accumulate 1: one optimizer step per batch
     module = _module(cfg)
