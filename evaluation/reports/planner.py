@@ -2,7 +2,7 @@
 
 Problems: the fixed test problem of REFERENCE.md (T* = 2.9194 s) and ``report.problems`` random
 pick-and-place moves in the UR5 cell (inference/planner/problems.py, layout from conf/robot/ur5.yaml: tray at (0.45, 0, 0), dispensing
-box at (0, 0.45, 0)). For each: the exact optimum T*, the un-optimised 3-5-3 ("before"), pso and ipso
+box beside it at (0.45, 0.39, 0); until issue 10's re-layout the box was at (0, 0.45, 0)). For each: the exact optimum T*, the un-optimised 3-5-3 ("before"), pso and ipso
 with ``report.seeds`` seeds (best T, gap to T*, iterations to 1 % and 0.1 %, wall time per plan),
 optionally the other constraint mode and an IPSO ablation, and the toppra reference (report only).
 Writes report.md, results.json and PNG figures under cfg.report_dir.

@@ -4,9 +4,10 @@ Cell layout (robot base frame, metres), from ``conf/robot/ur5.yaml`` (``inferenc
 frame convention the simulated cell and the pipeline read too):
   - the drug tray is in front of the robot: its floor centre (the world origin) is at (0.45, 0.0, 0.0) in the
     base frame; picks uniform over 0.20 × 0.16 m around it;
-  - the dispensing box is to the robot's left, floor centre (0.0, 0.45, 0.0); places uniform over 0.10 × 0.10 m;
+  - the dispensing box is right beside the tray, floor centre (0.45, 0.39, 0.0) (until issue 10's re-layout:
+    (0.0, 0.45, 0.0), to the robot's left); places uniform over 0.10 × 0.10 m;
   - the gripper points straight down, yaw uniform in [−90°, 90°] (a parallel jaw is symmetric);
-  - grasp at 0.03 m above the tray floor, release ``place_height_m`` (0.08 m) above the box floor (drop-in),
+  - grasp at 0.03 m above the tray floor, release ``place_height_m`` (0.06 m) above the box floor (drop-in),
     lift-off and set-down ``approach_height_m`` (0.15 m) above those; the TCP is the planner config's
     ``kinematics.tool_offset`` beyond the flange.
 Joint waypoints come from the analytic IK, each the solution nearest the previous one (the first nearest the
