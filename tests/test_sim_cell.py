@@ -185,3 +185,26 @@ def test_a_drug_dropped_into_the_box_is_counted_there(cell):
     cell.robot.wait(1.0)
     assert cell.objects_in_box() == [2] and cell.objects_in_tray() == [1]
     assert [g["group_id"] for g in cell.ground_truth()] == [1]
+
+
+def test_the_arm_at_every_place_slot_leaves_the_tray_floor_in_view(cell):
+    """The capture happens at the place pose (no retreat): with the box beside the tray the arm may reach the
+    image edge, never the tray's inner floor (the drugs)."""
+    from inference.grasp_pose import world_to_pixel
+    from inference.motion import PLACE_SLOTS
+    from inference.run import build_pipeline, load_config
+
+    cell.reset(0, n_drugs=1)
+    m = build_pipeline(load_config(["perception=oracle"]), cell, cell.layout).motion
+    frame = cell.camera.capture()
+    sx, sy = cell.params.tray_size_m
+    corners = [world_to_pixel([x, y, 0.0], frame.K, frame.T_world_cam) for x, y in
+               ((-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2))]
+    (u0, v0), (u1, v1) = np.min(corners, axis=0), np.max(corners, axis=0)
+    robot_geoms = np.flatnonzero(cell.robot._is_robot)
+    for slot in range(len(PLACE_SLOTS)):
+        T = m.place_pose_world(pose([0.1, 0.05, 0.015], top_down(0.3)), 0.025, slot)
+        cell.robot.set_joints_now(m.ik(m.to_base(T), cell.layout.home))
+        geom_map, _ = cell.renderer.segment_depth(cell.data)
+        on_floor = np.isin(geom_map[int(v0) : int(v1), int(u0) : int(u1)], robot_geoms)
+        assert not on_floor.any(), f"the arm at place slot {slot} covers the tray floor in the camera view"
