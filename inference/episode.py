@@ -387,7 +387,7 @@ class EpisodeRunner:
             n_objects=len(present),
             classes=sorted(self.classes.values()),
             attempts=sum(a.kind == "grasp" for a in attempts),
-            successes=sum(a.success for a in attempts),
+            successes=sum(a.success for a in attempts if a.kind == "grasp"),  # pushes are not grasps
             removed=len(in_box & present),
             wrong_in_box=wrong,
             end=end,
