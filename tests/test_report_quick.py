@@ -77,3 +77,21 @@ def test_quick_report_end_to_end(tmp_path):
     claims = json.loads((out / "claims.json").read_text())
     assert claims["measured"]["planner.feasible"] in (True, False) and "framework.paper.acc" in claims["measured"]
     assert not any(r["verdict"].startswith("not measured: section") for r in claims["claims"])  # every section ran
+
+
+def test_curve_flattening_from_metrics_csv(tmp_path):
+    from evaluation.reports.paper_measures import curve_status
+
+    def run(name, values):
+        d = tmp_path / name
+        d.mkdir()
+        rows = ["epoch,train/loss,val/mask_map50"] + [f"{i},0.5," for i in range(2)]
+        rows += [f"{i},,{v}" for i, v in enumerate(values)]  # validation rows interleaved with training rows
+        (d / "metrics.csv").write_text("\n".join(rows) + "\n")
+        return d
+
+    out = curve_status([run("flat", [0.5, 0.52, 0.523]), run("moving", [0.3, 0.4]), run("once", [0.2]),
+                        tmp_path / "none"], tol=0.005)  # fmt: skip
+    assert [r["flat"] for r in out] == ["yes", "no (still moving)", "unknown (one validation)",
+                                        "unknown (no metrics.csv)"]  # fmt: skip
+    assert out[0]["change"] == "+0.0030" and out[0]["n"] == 3

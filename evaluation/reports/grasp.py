@@ -298,6 +298,12 @@ def run(cfg: DictConfig) -> Path:
         raise ConfigError("nothing to report: pass checkpoint=..., report.study.enabled=true or report.speed_configs")
     write_atomic(out / "grasp.json", json.dumps(result, indent=2, default=float))
     md = render(result)
+    if rc.study.enabled:  # Table 3 rows: had each run's validation curve flattened at the study's budget?
+        from evaluation.reports.paper_measures import curve_status, render_curves
+
+        runs = [out / "runs" / f"{m}_s{s}" for m in rc.study.models for s in rc.study.seeds]
+        tol = float(rc.study.get("flat_tol", 0.005))
+        md += "\n" + render_curves(curve_status(runs, tol), tol)
     write_atomic(out / "grasp.md", md)
     print(md)
     return out / "grasp.md"
