@@ -87,3 +87,34 @@ def end_cap_grasp(spec: DrugSpec, pose: dict, mask: np.ndarray, depth_m: np.ndar
         "collision_free": free,
         "on_top": True,
     }
+
+
+def recheck_footprints(g: dict, mask: np.ndarray, depth_m: np.ndarray, K, gp: GraspParams | None = None) -> bool:
+    """The labels' finger-footprint test (``sim_datagen.grasps.image_grasps``: nothing above the finger tips
+    ``insertion_m`` below the grasp point in either finger footprint) redone with the target's own pixels left
+    out. Seen in perspective away from the image centre, a drug's side faces fill the 2.5 mm between its edge
+    and the open finger, so the labels mark even a lone drug in the open "not collision-free"; the analytic
+    width already keeps the fingers off the drug itself. On the captured (noisy) depth: its 1st percentile per
+    footprint, NaN skipped. True when both footprints are free."""
+    gp = gp or GraspParams()
+    z = float(g.get("depth_m") or 0.0)
+    if z <= 0 or "width_m" not in g:
+        return False
+    fx = float(np.asarray(K)[0, 0])
+    c = np.asarray(g["center_px"], float)
+    d = np.array([math.cos(g["angle_rad"]), math.sin(g["angle_rad"])])
+    half = (g["width_m"] / 2 + gp.finger_clearance_m + gp.finger_thickness_m / 2) * fx / z
+    h, w = mask.shape
+    tip = z + gp.insertion_m - gp.depth_tolerance_m
+    for s in (-1.0, 1.0):
+        p = c + s * d * half
+        if not (0 <= p[0] < w and 0 <= p[1] < h):
+            return False
+        foot = np.zeros((h, w), np.uint8)
+        cv2.fillConvexPoly(foot, _rect(p, d, max(2.0, gp.finger_thickness_m * fx / z), gp.jaw_size_m * fx / z), 1)
+        on = foot.astype(bool) & ~mask
+        seen = depth_m[on]
+        seen = seen[np.isfinite(seen) & (seen > 0)]
+        if seen.size and np.percentile(seen, 1) < tip:
+            return False
+    return True

@@ -32,7 +32,7 @@ from datasets.errors import ConfigError
 
 from .camera import Frame
 from .grasp_pose import Grasp2D, Grasp3D, GraspPoseError, footprint_world, grasp_to_world, top_tilt_deg
-from .oracle_grasps import end_cap_grasp
+from .oracle_grasps import end_cap_grasp, recheck_footprints
 from .selection import GraspSelector, Instance, Score, SelectionWeights, oracle_rank
 
 PERCEPTIONS = ("oracle", "learned")
@@ -129,6 +129,7 @@ class Pipeline:
         self.stroke_m = float(g.get("stroke_m", 0.085))
         self.top_k = int(g.get("top_k", 3))
         self.end_cap_grasps = bool(g.get("oracle_end_caps", True))
+        self.recheck_footprints = bool(g.get("oracle_recheck_footprints", True))
         self.tray_size_m = g.get("tray_size_m")  # inner floor (world frame, centred at the origin); None = no check
         self.wall_clearance_m = float(g.get("wall_clearance_m", 0.004))
         self.defer_tilt_deg = float(g.get("defer_tilt_deg", 0.0))
@@ -248,6 +249,10 @@ class Pipeline:
                 if not mask.any():
                     continue
                 grasps = list(d.get("grasps") or [])
+                if self.recheck_footprints:
+                    grasps = [g if g.get("collision_free", True) else
+                              dict(g, collision_free=recheck_footprints(g, mask, frame.depth_m, frame.K))
+                              for g in grasps]
                 spec = self.selector.specs.get(str(d["class"]))
                 if self.end_cap_grasps and spec is not None and "pose" in d:
                     g = end_cap_grasp(spec, d["pose"], mask, frame.depth_m, frame.K, frame.T_world_cam)

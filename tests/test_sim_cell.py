@@ -208,3 +208,28 @@ def test_the_arm_at_every_place_slot_leaves_the_tray_floor_in_view(cell):
         geom_map, _ = cell.renderer.segment_depth(cell.data)
         on_floor = np.isin(geom_map[int(v0) : int(v1), int(u0) : int(u1)], robot_geoms)
         assert not on_floor.any(), f"the arm at place slot {slot} covers the tray floor in the camera view"
+
+
+def test_oracle_grasps_of_a_lone_drug_off_the_image_centre(cell):
+    """Off the image centre a drug's side faces, seen in perspective, fill the labels' finger footprints: the
+    labels call a lone box in the open not collision-free; the oracle's re-check without the target's own
+    pixels (inference.oracle_grasps.recheck_footprints) finds its grasps, and only the target's pixels are
+    left out (a neighbour in a footprint still blocks)."""
+    from inference.oracle_grasps import recheck_footprints
+    from inference.run import build_pipeline, load_config
+
+    cell.reset(0, classes=["Amo"])
+    hz = cell.placements[0].spec.half_extents_m[2]
+    adr = cell.model.joint("drug_1_free").qposadr[0]
+    cell.data.qpos[adr : adr + 7] = [0.114, -0.051, hz + 0.001, np.cos(0.64), 0, 0, np.sin(0.64)]
+    cell.data.qvel[:] = 0
+    cell.robot.wait(0.3)
+    (inst,) = cell.ground_truth()
+    frame = cell.camera.capture()
+    assert inst["grasps"] and not any(g["collision_free"] for g in inst["grasps"])
+    assert all(recheck_footprints(g, inst["mask"], frame.depth_m, frame.K) for g in inst["grasps"])
+    blocked = np.zeros_like(inst["mask"])  # the target's pixels only count as its own
+    assert not any(recheck_footprints(g, blocked, frame.depth_m, frame.K) for g in inst["grasps"])
+    pipe = build_pipeline(load_config(["perception=oracle"]), cell, cell.layout)
+    target, _ = pipe.choose_target(pipe.perceive())
+    assert target.instance.group_id == 1

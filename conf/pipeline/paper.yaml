@@ -24,6 +24,8 @@ grasp:
   pad_width_m: 0.02            # finger footprint (conf/robot/gripper.yaml)
   finger_thickness_m: 0.01
   defer_tilt_deg: 20.0        # drugs whose top tilts more (leaning on a neighbour) are tried last; 0 = off
+  oracle_recheck_footprints: true  # perception=oracle: redo the labels' finger test without the target's own
+                              # pixels (its side faces, seen in perspective, block even a lone drug)
   oracle_end_caps: true       # perception=oracle: add end-cap grasps of lying short cylinders (inference/oracle_grasps.py)
 motion:                       # heights chosen by measurement (issue 10: outputs/cycle); old values in ()
   approach_m: 0.05            # pre-grasp above the grasp (0.08)
