@@ -179,6 +179,11 @@ class EpisodeRunner:
             rec.event(a.cause)
             self._recover(rec)
             return
+        q_now = robot.state().q  # closing on the drug may nudge the wrist: the transfer starts where the arm is
+        if np.abs(q_now - plan.waypoints["transfer"][0]).max() > 0.005:
+            wp = plan.waypoints["transfer"].copy()
+            wp[0] = q_now
+            plan.transfer, plan.plan_wall_s["transfer"] = self.motion.plan(wp, "transfer")
         tr = plan.transfer
         t_lift = float(tr.knots[1]) if hasattr(tr, "knots") else tr.duration / 4
         t_set = float(tr.knots[2]) if hasattr(tr, "knots") else tr.duration * 3 / 4
