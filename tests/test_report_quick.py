@@ -1,4 +1,5 @@
-"""report=paper / report=quick: the missing-input contract (fast) and the whole smoke report end to end (slow)."""
+"""report=paper / report=quick: the missing-input contract (fast) and the whole smoke report end to end (in
+`make test`, so the report code cannot rot: ~1.5 min on a quiet 2-core machine)."""
 
 import json
 import os
@@ -57,7 +58,6 @@ def test_unknown_section_is_a_config_error(tmp_path):
         run(paper_cfg(tmp_path, "report.order=[table9]"))
 
 
-@pytest.mark.slow
 def test_quick_report_end_to_end(tmp_path):
     """python -m evaluation report=quick: every section runs on tiny data and untrained models (~2 min)."""
     env = os.environ | {"OMP_NUM_THREADS": "1", "HYDRA_FULL_ERROR": "1"}
