@@ -133,6 +133,7 @@ class Pipeline:
         self.tray_size_m = g.get("tray_size_m")  # inner floor (world frame, centred at the origin); None = no check
         self.wall_clearance_m = float(g.get("wall_clearance_m", 0.004))
         self.defer_tilt_deg = float(g.get("defer_tilt_deg", 0.0))
+        self.equator_tolerance_m = float(g.get("equator_tolerance_m", 0.003))
         self.finger_m = (float(g.get("pad_width_m", 0.02)), float(g.get("finger_thickness_m", 0.01)))
         self.ground_truth = ground_truth
         self.faults = faults
@@ -327,7 +328,7 @@ class Pipeline:
                     continue
                 finally:
                     t_pose += time.perf_counter() - t1
-                wall = self._near_wall(g3)
+                wall = self._near_wall(g3) or self._above_equator(inst, g, g3)
                 if wall:
                     reasons.append(f"{self._name(inst)}: {wall}")
                     continue
@@ -348,6 +349,21 @@ class Pipeline:
             if tilt is not None and tilt > self.defer_tilt_deg:
                 tilted.add(k)
         return [k for k in p.ranking if k not in tilted] + [k for k in p.ranking if k in tilted]
+
+    def _above_equator(self, inst: Instance | None, g: Grasp2D, g3: Grasp3D) -> str:
+        """Why the pads would close above a lying cylinder's equator ("" if they would not): where a neighbour
+        keeps the finger tips shallow, closing across the diameter squeezes the cylinder down and out of the
+        jaws (a slip). The class's catalog diameter sets the depth needed (``grasp.equator_tolerance_m``)."""
+        spec = self.selector.specs.get(inst.class_name) if inst is not None else None
+        if spec is None or spec.shape != "cylinder" or g3.width_m > spec.size_mm[0] / 1000 * 1.3:
+            return ""  # not a cylinder, or not closing across its diameter (an end-cap grasp)
+        diameter, length = spec.size_mm[0] / 1000, spec.size_mm[1] / 1000
+        if g3.surface_world[2] > (diameter + length) / 2:
+            return ""  # upright
+        need = diameter / 2 - self.equator_tolerance_m
+        if g3.insertion_m >= need:
+            return ""
+        return f"the pads would close above the equator ({1000 * g3.insertion_m:.0f} of {1000 * need:.0f} mm deep)"
 
     def _near_wall(self, g3: Grasp3D) -> str:
         """Why the open fingers would touch a tray wall ("" if they do not): the finger footprints (pad width

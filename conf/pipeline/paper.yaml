@@ -23,6 +23,7 @@ grasp:
   wall_clearance_m: 0.004      # open fingers stay this far inside the tray walls (a grasp nearer is not tried)
   pad_width_m: 0.02            # finger footprint (conf/robot/gripper.yaml)
   finger_thickness_m: 0.01
+  equator_tolerance_m: 0.003  # a lying cylinder's grasp needs the finger tips within this of its equator
   defer_tilt_deg: 20.0        # drugs whose top tilts more (leaning on a neighbour) are tried last; 0 = off
   oracle_recheck_footprints: true  # perception=oracle: redo the labels' finger test without the target's own
                               # pixels (its side faces, seen in perspective, block even a lone drug)
