@@ -113,3 +113,20 @@ def test_grasp_beside_the_tray_wall_is_not_tried(setup):
         T[:3, 3] = [x, 0.0, 0.02]
         g3 = Grasp3D(T[:3, 3].copy(), 0.0, 0.04, 0.6, T.copy())
         assert bool(pipe._near_wall(g3)) == near
+
+
+def test_a_grasp_above_a_lying_cylinders_equator_is_not_tried(setup):
+    """Yun (35 mm diameter, 75 mm long) lying: the finger tips must reach within 3 mm of its equator."""
+    from inference.grasp_pose import Grasp3D
+
+    _, pipe = setup
+    inst = Instance(np.ones((4, 4), bool), "Yun", 1.0)
+
+    def g3(insertion, width=0.035, top=0.035):
+        return Grasp3D(np.zeros(3), 0.0, width + 0.006, 0.6, np.eye(4), width, np.array([0.0, 0.0, top]), insertion)
+
+    assert "equator" in pipe._above_equator(inst, None, g3(0.012))  # a neighbour kept the tips shallow
+    assert pipe._above_equator(inst, None, g3(0.016)) == ""
+    assert pipe._above_equator(inst, None, g3(0.012, width=0.075)) == ""  # an end-cap grasp
+    assert pipe._above_equator(inst, None, g3(0.012, top=0.075)) == ""  # standing upright
+    assert pipe._above_equator(Instance(inst.mask, "Amo", 1.0), None, g3(0.005)) == ""  # a box
