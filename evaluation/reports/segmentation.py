@@ -305,6 +305,21 @@ def render_markdown(rows: list[dict], rc: DictConfig, n_images: int, bad: list, 
     return "\n".join(parts) + "\n"
 
 
+
+def _resolved(rc) -> dict:
+    """The report config as plain data; a key whose interpolation needs Hydra's runtime (``auto_generate``'s
+    default-set path under the compose API) is written unresolved instead of failing the report."""
+    raw = OmegaConf.to_container(rc, resolve=False)
+    out = {}
+    for key in raw:
+        try:
+            value = OmegaConf.select(rc, str(key), throw_on_resolution_failure=True)
+            out[key] = OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+        except Exception:  # noqa: BLE001 - an unresolvable interpolation is recorded as written
+            out[key] = raw[key]
+    return out
+
+
 def run(cfg: DictConfig) -> Path:
     rc = cfg.report
     report_dir = Path(str(cfg.report_dir))
@@ -340,7 +355,7 @@ def run(cfg: DictConfig) -> Path:
     md = render_markdown(rows, rc, len(samples), bad, overlay)
     write_atomic(
         report_dir / "metrics.json",
-        json.dumps({"report": OmegaConf.to_container(rc, resolve=True), "rows": rows}, indent=2),
+        json.dumps({"report": _resolved(rc), "rows": rows}, indent=2),
     )
     write_atomic(report_dir / "segmentation.md", md)
     print(md)
