@@ -6,6 +6,10 @@
 defaults:
   - override /data: synth_grasp
 
+data:
+  maps:
+    n_bins: ${model.net.angle_bins}   # the label maps' angle bins follow the network's (model.net.angle_bins=36 ...)
+
 model:
   _target_: training.grasp.GraspModule
   net:
