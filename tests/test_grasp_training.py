@@ -63,7 +63,7 @@ def test_onnx_matches_torch_and_the_card(exported):
     from training.export import load_module
 
     card = json.loads(exported.with_suffix(".json").read_text())
-    assert card["input"]["shape"] == [1, 3, 64, 64] and card["input"]["fill"] == 0 and card["angle_bins"] == 120
+    assert card["input"]["shape"] == [1, 3, 64, 64] and card["input"]["fill"] == 0 and card["angle_bins"] == 36  # grasp_cpu
     assert card["width_scale"] == 200.0 and card["input"]["form"] == "crop" and card["data_version"]
     import onnxruntime as ort
 

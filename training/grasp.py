@@ -201,6 +201,13 @@ class GraspModule(ExportableModule):
             for key in ("size", "depth", "form", "fill"):
                 if hasattr(dm, key) and getattr(dm, key) != self.hparams[key]:
                     raise ConfigError(f"data.{key}={getattr(dm, key)} but model.{key}={self.hparams[key]}; set them equal")
+            bins = getattr(self.net, "angle_bins", None)
+            maps_bins = int(getattr(dm, "maps", {}).get("n_bins", 120))
+            if bins is not None and getattr(dm, "target_maps", "aga") == "aga" and maps_bins != bins:
+                raise ConfigError(
+                    f"data.maps.n_bins={maps_bins} but the network has {bins} angle bins (model.net.angle_bins or "
+                    "model.recipe_net.AFFGANet.angle_bins); set them equal"
+                )
             self.data_version = getattr(dm, "data_version", "") or self.data_version
             summ = getattr(dm, "summaries", {})
             self.no_positive = {s: v.no_positive_targets for s, v in summ.items()}

@@ -12,6 +12,8 @@ data:
   batch_size: 8
   num_workers: 1
   limit_scenes: {train: null, val: 150, test: null}   # 150 of the 600 val scenes: each validation ~1 min
+  maps:
+    n_bins: 36             # = model.recipe_net.AFFGANet.angle_bins (checked at fit start)
 model:
   recipe_net:              # per architecture (class name), merged into model.net
     AFFGANet:              # the CPU default: ResNet-18 at 1/4 width, HASP/decoder at 1/8 width (fps target)
@@ -20,6 +22,10 @@ model:
       width: 0.125
       hasp_dropout: 0.1    # AFFGA's 0.5 / (0.5, 0.1) regularise a 256-channel decoder over 500 epochs; a 32-channel
       head_dropout: [0.1, 0.0]  # one with a ~10-epoch budget gets less (a choice, not an A/B measurement)
+      angle_bins: 36       # 10-degree bins (paper: 120 of 3 degrees). Measured here: 120 bins left the angle
+                           # unlearnt (val rect metric 0.29 at step 600, 0.32 at 2100 of a 70-min run; a constant
+                           # angle), 36 bins reached 0.59 at step 600 at 1 thread; overfitting 32 crops for 200 steps:
+                           # 16/32 (120 bins) vs 29/32 (36). The metric's 30-degree tolerance is 3 bins wide.
     GRConvNet:             # channels 8 (published: 32): at 320x320 the 32-channel net is ~18 GMAC (0.4 fps in
       channels: 8          # onnxruntime here); 8 channels is ~1 GMAC, the compute class of the CPU IAFFGA-Net
 trainer:
