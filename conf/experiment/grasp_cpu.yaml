@@ -13,7 +13,7 @@ data:
   num_workers: 1
   limit_scenes: {train: null, val: 150, test: null}   # 150 of the 600 val scenes: each validation ~1 min
   maps:
-    n_bins: 36             # = model.recipe_net.AFFGANet.angle_bins (checked at fit start)
+    n_bins: ${model.recipe_net.AFFGANet.angle_bins}   # the label maps follow the recipe net (checked at fit start)
 model:
   recipe_net:              # per architecture (class name), merged into model.net
     AFFGANet:              # the CPU default: ResNet-18 at 1/4 width, HASP/decoder at 1/8 width (fps target)
