@@ -23,6 +23,7 @@ progress: true
 threads: 1                    # onnxruntime / OpenCV threads
 
 episode:
+  n_drugs: ${n_drugs}         # the pile size the loop budgets attempts for (top-level n_drugs)
   max_consecutive_failures: 2 # VGN / GIGA protocol
   perceive_retries: 2         # captures that find nothing, in a row, before "nothing graspable"
   max_attempts: 0             # 0 = 2 * n_drugs + 5

@@ -107,3 +107,9 @@ def test_faulted_episode_on_the_mujoco_cell(tmp_path):
     attempts = read_jsonl(tmp_path / "attempts.jsonl")
     assert len(eps) == 2 and all(e["loop_errors"] == 0 for e in eps)
     assert all(a["success"] or a["cause"] for a in attempts)
+
+
+def test_top_level_n_drugs_reaches_the_loop():
+    """``python -m inference n_drugs=5``: the loop budgets 2 * 5 + 5 attempts (it once kept the default 10)."""
+    runner, _ = _runner(FakeCell(PILE), ["n_drugs=5"])
+    assert runner.n_drugs == 5 and runner.max_attempts == 15

@@ -31,10 +31,9 @@ def missing_models(models_dir: str | Path) -> list[str]:
 
 
 def episode_overrides(rc, perception: str, out: Path) -> list[str]:
-    pile = [f"classes=[{','.join(map(str, rc.classes))}]"] if rc.get("classes") else [f"n_drugs={int(rc.n_drugs)}"]
-    # the episode loop reads episode.n_drugs (the top-level n_drugs of conf/infer.yaml does not reach it)
-    return [f"perception={perception}", f"episodes={int(rc.episodes)}", f"seed={int(rc.seed)}", *pile,
-            f"++episode.n_drugs={len(rc.classes) if rc.get('classes') else int(rc.n_drugs)}", f"out={out}",
+    classes = list(rc.classes) if rc.get("classes") else None
+    pile = [f"classes=[{','.join(map(str, classes))}]", f"n_drugs={len(classes)}"] if classes else [f"n_drugs={int(rc.n_drugs)}"]
+    return [f"perception={perception}", f"episodes={int(rc.episodes)}", f"seed={int(rc.seed)}", *pile, f"out={out}",
             f"pipeline.models.dir={resolve_models_dir(rc.models_dir)}", *[str(o) for o in rc.get("overrides") or []]]  # fmt: skip
 
 
