@@ -276,7 +276,7 @@ class GraspDataModule(L.LightningDataModule):
         if self.root is None:
             return ""
         counts = ",".join(f"{k}={len(v)}" for k, v in self.items.items())
-        return f"{self.root.resolve()}@{split_files_digest(self.root)} ({self.form}: {counts})"
+        return f"{self.root.parent.name}/{self.root.name}@{split_files_digest(self.root)} ({self.form}: {counts})"
 
     def _limit(self, split: str) -> int | None:
         lim = self.limit_scenes

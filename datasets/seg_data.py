@@ -245,7 +245,7 @@ class SegDataModule(L.LightningDataModule):
         if self.root is None:
             return ""
         counts = ",".join(f"{k}={len(v)}" for k, v in self.records.items())
-        return f"{self.root.resolve()}@{split_files_digest(self.root)} ({counts})"
+        return f"{self.root.parent.name}/{self.root.name}@{split_files_digest(self.root)} ({counts})"
 
     def setup(self, stage: str | None = None) -> None:
         if self.records:
