@@ -186,6 +186,8 @@ class JawGeometry:
         None  # set: tips this far below the surface, depth under the fingers ignored
     )
     min_chord_frac: float = 0.7  # ... when the chord spans at least this fraction of the grasp width
+    max_chord_over_stroke_m: float = 0.005  # a chord longer than stroke + this: the drug cannot fit between
+    # the open jaws (a grasp closing along a box's length); GraspPoseError, so the next candidate is tried
 
 
 def scene_points(depth_m: np.ndarray, c_px, radius_px: float, K, T_world_cam) -> np.ndarray:
@@ -278,6 +280,11 @@ def grasp_to_world(
         chord = mask_chord(mask, depth_m, (u, v), d_px, K, T_world_cam, max_px=2 * g.width_px + 10)
         if chord is not None:
             ext = float(abs((chord[1] - chord[0]) @ unit))
+            if ext > stroke_m + jaw.max_chord_over_stroke_m:
+                raise GraspPoseError(
+                    f"the target spans {ext * 1000:.0f} mm along the jaw-closing line, beyond the "
+                    f"{stroke_m * 1000:.0f} mm stroke: the jaws cannot close around it (a grasp along its length)"
+                )
             if ext >= jaw.min_chord_frac * width_m:  # the mask shows the object's extent: centre on it
                 surface = surface + unit * (float((chord[0] + chord[1]) / 2 @ unit) - float(surface @ unit))
                 span_m = max(width_m, ext)

@@ -103,6 +103,22 @@ def test_jaws_are_centred_on_the_mask_chord():
     assert g3.surface_world[1] == pytest.approx(centre[1], abs=1e-3)  # not moved along the object axis
 
 
+def test_a_grasp_along_a_drug_longer_than_the_stroke_is_refused():
+    """A 100 x 50 mm box top: closing across it is a pose, closing along its length is a clear error (the
+    open jaws cannot fit around it), so the pipeline tries its next candidate."""
+    T = _camera(tilt_deg=0.0)
+    depth = _plane_depth(T, 0.02)
+    lo, hi = world_to_pixel(np.array([-0.05, -0.025, 0.02]), K, T), world_to_pixel(np.array([0.05, 0.025, 0.02]), K, T)
+    (u0, u1), (v0, v1) = sorted((lo[0], hi[0])), sorted((lo[1], hi[1]))
+    mask = np.zeros(depth.shape, bool)
+    mask[int(v0) : int(v1) + 1, int(u0) : int(u1) + 1] = True
+    c = world_to_pixel(np.array([0.03, 0.0, 0.02]), K, T)  # near one end, as a grasp net's peak may be
+    across = grasp_to_world(Grasp2D(tuple(c), math.pi / 2, 33.0), depth, K, T, mask=mask)
+    assert across.width_m < 0.085
+    with pytest.raises(GraspPoseError, match="along the jaw-closing line"):
+        grasp_to_world(Grasp2D(tuple(c), 0.0, 33.0), depth, K, T, mask=mask)
+
+
 @pytest.mark.parametrize(
     "case, match",
     [
