@@ -137,6 +137,8 @@ class CornellDataModule(GraspDataModule):
     def __init__(self, root: str, split_seed: int = 0, **kw):
         if kw.get("depth"):
             raise ConfigError("data.depth=true: the Cornell reader reads RGB only (pcdXXXXr.png)")
+        if int(kw.get("context_px") or 0):
+            raise ConfigError("data.context_px>0: Cornell images have no target mask; use data.context_px=0")
         kw["form"] = "crop"
         super().__init__(root, **kw)
         self.split_seed = int(split_seed)

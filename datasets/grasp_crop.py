@@ -1,14 +1,19 @@
-"""The grasp network's two input forms and its normalisation (pure numpy + OpenCV, no torch: ``inference`` uses it).
+"""The grasp network's input forms and its normalisation (pure numpy + OpenCV, no torch: ``inference`` uses it).
 
 - **Isolated target** (the paper's multi-stage form, "Multi-Stage Grasping Network Framework"): a ``size`` x
   ``size`` crop of the frame centred on the target's mask box, every pixel outside the target's mask set to
   ``fill``, padded with ``fill`` where the crop leaves the image. Crop pixel (x, y) <-> frame pixel
   (x + offset_x, y + offset_y).
+- **Target in context** (``context_px`` > 0; ours, not the paper's): the same crop, but the pixels within
+  ``context_px`` of the target's mask box keep their values (the neighbours that may block a finger) and only
+  those beyond are ``fill``; the target's mask goes to the network as an extra channel, so it still knows which
+  drug is the target. The masked crop hides exactly what decides whether a grasp is collision-free.
 - **Full scene** (letterboxed): the frame resized so its longer side is ``size`` and padded to a square;
   frame pixel = (letterbox pixel - pad) / scale.
 
 ``network_input`` turns either into the float32 (C, H, W) tensor the network takes: RGB / 255 minus the image's
-mean (AFFGA-Net's normalisation, REFERENCE.md "AFFGA-Net", Input), plus an optional depth channel.
+mean (AFFGA-Net's normalisation, REFERENCE.md "AFFGA-Net", Input), plus an optional depth channel and, in the
+context form, the target-mask channel.
 """
 
 from __future__ import annotations
@@ -18,7 +23,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-DEPTH_CLIP_M = 0.1  # depth channel: metres relative to the target's (or scene's) median depth, clipped to +-0.1
+DEPTH_CLIP_M = (
+    0.1  # depth channel: metres relative to the target's (or scene's) median depth, clipped to +-0.1
+)
 
 
 class NoGraspableRegionError(ValueError):
@@ -40,10 +47,11 @@ class NoGraspableRegion:
 
 @dataclass
 class CropResult:
-    image: np.ndarray  # (size, size, 3) uint8, fill outside the target mask
-    depth: np.ndarray | None  # (size, size) float32 metres, NaN outside the mask / the frame
+    image: np.ndarray  # (size, size, 3) uint8, fill outside the target mask (or outside its context box)
+    depth: np.ndarray | None  # (size, size) float32 metres, NaN where the image is fill
     offset_xy: tuple[int, int]  # frame pixel = crop pixel + offset
     mask: np.ndarray  # (size, size) bool, the target's mask in the crop
+    kept: np.ndarray | None = None  # (size, size) bool, the pixels taken from the frame (the rest is fill)
 
 
 def target_problem(mask: np.ndarray, border_px: int = 1) -> str | None:
@@ -76,6 +84,21 @@ def _paste(src: np.ndarray, ox: int, oy: int, size: int, fill) -> np.ndarray:
     return out
 
 
+def context_region(mask: np.ndarray, context_px: int) -> np.ndarray:
+    """(H, W) bool: the target's mask box grown by ``context_px`` on every side (the pixels the context form
+    keeps); the mask itself when ``context_px`` is 0 (the paper's form)."""
+    mask = np.asarray(mask, bool)
+    if context_px <= 0:
+        return mask
+    ys, xs = np.nonzero(mask)
+    keep = np.zeros_like(mask)
+    keep[
+        max(ys.min() - context_px, 0) : ys.max() + context_px + 1,
+        max(xs.min() - context_px, 0) : xs.max() + context_px + 1,
+    ] = True
+    return keep
+
+
 def isolate_target(
     rgb: np.ndarray,
     mask: np.ndarray,
@@ -83,9 +106,11 @@ def isolate_target(
     fill: int = 0,
     depth: np.ndarray | None = None,
     center: tuple[float, float] | None = None,
+    context_px: int = 0,
 ) -> CropResult:
     """The paper's multi-stage input: a ``size`` x ``size`` crop centred on the target (``center`` or the centre of
-    the mask's box), pixels outside ``mask`` set to ``fill``. Raises ``NoGraspableRegionError`` on an empty mask."""
+    the mask's box), pixels outside ``mask`` set to ``fill`` -- or, with ``context_px`` > 0, only the pixels
+    beyond ``context_region``. Raises ``NoGraspableRegionError`` on an empty mask."""
     mask = np.asarray(mask, bool)
     if rgb.shape[:2] != mask.shape:
         raise NoGraspableRegionError(f"mask shape {mask.shape} does not match the image {rgb.shape[:2]}")
@@ -94,13 +119,14 @@ def isolate_target(
     cx, cy = mask_center(mask) if center is None else (int(round(center[0])), int(round(center[1])))
     ox, oy = cx - size // 2, cy - size // 2
     m = _paste(mask, ox, oy, size, False)
+    keep = _paste(context_region(mask, int(context_px)), ox, oy, size, False)
     img = _paste(np.ascontiguousarray(rgb), ox, oy, size, fill)
-    img[~m] = fill
+    img[~keep] = fill
     d = None
     if depth is not None:
         d = _paste(np.asarray(depth, np.float32), ox, oy, size, np.nan)
-        d[~m] = np.nan
-    return CropResult(image=img, depth=d, offset_xy=(ox, oy), mask=m)
+        d[~keep] = np.nan
+    return CropResult(image=img, depth=d, offset_xy=(ox, oy), mask=m, kept=keep)
 
 
 def letterbox_scene(
@@ -119,15 +145,20 @@ def letterbox_scene(
     if depth is None:
         return out, scale, (px, py)
     d = np.full((size, size), np.nan, np.float32)
-    d[py : py + nh, px : px + nw] = cv2.resize(np.asarray(depth, np.float32), (nw, nh), interpolation=cv2.INTER_NEAREST)
+    d[py : py + nh, px : px + nw] = cv2.resize(
+        np.asarray(depth, np.float32), (nw, nh), interpolation=cv2.INTER_NEAREST
+    )
     return out, scale, (px, py), d
 
 
-def network_input(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
-    """(H, W, 3) uint8 RGB [+ (H, W) depth in metres, NaN = invalid] -> (C, H, W) float32.
+def network_input(
+    image: np.ndarray, depth: np.ndarray | None = None, mask: np.ndarray | None = None
+) -> np.ndarray:
+    """(H, W, 3) uint8 RGB [+ (H, W) depth in metres, NaN = invalid] [+ (H, W) target mask] -> (C, H, W) float32.
 
     RGB: pixel / 255 minus the image's mean (one scalar, AFFGA-Net). Depth (C = 4): metres minus the median of
-    the valid depth, clipped to +-DEPTH_CLIP_M and divided by it; invalid pixels 0."""
+    the valid depth, clipped to +-DEPTH_CLIP_M and divided by it; invalid pixels 0. Mask (the context form's last
+    channel): 1 on the target, 0 elsewhere."""
     x = image.astype(np.float32) / 255.0
     x -= x.mean()
     chans = [x.transpose(2, 0, 1)]
@@ -138,4 +169,6 @@ def network_input(image: np.ndarray, depth: np.ndarray | None = None) -> np.ndar
         if valid.any():
             z[valid] = np.clip(d[valid] - np.median(d[valid]), -DEPTH_CLIP_M, DEPTH_CLIP_M) / DEPTH_CLIP_M
         chans.append(z[None])
+    if mask is not None:
+        chans.append(np.asarray(mask, np.float32)[None])
     return np.ascontiguousarray(np.concatenate(chans, 0))

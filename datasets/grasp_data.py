@@ -5,7 +5,8 @@ of the LabelMe polygons with that ``group_id`` (``datasets.labelme``). A grasp i
 ``on_top`` and ``collision_free``; its rectangle is centre, angle, length = ``width_px``, height = ``jaw_size_px``.
 
 Input forms (``form``): ``crop`` -- the paper's multi-stage input, one sample per target (instance) with at least one
-positive, ``datasets.grasp_crop.isolate_target``; ``scene`` -- the letterboxed full frame with every positive of
+positive, ``datasets.grasp_crop.isolate_target`` (``context_px`` > 0: the target in context, its neighbours kept near it and
+its mask as an extra channel); ``scene`` -- the letterboxed full frame with every positive of
 every instance. Targets (or, for ``scene``, scenes) without a positive are skipped and counted (``summary``).
 Each sample is ``image`` (C, S, S) float32 (``datasets.grasp_crop.network_input``), the target maps
 (``datasets.grasp_maps``), and ``grasps`` (G, 6) rows (cx, cy, angle, width, jaw, mode) for the rectangle metric.
@@ -63,7 +64,8 @@ def grasp_label(g: dict) -> GraspLabel:
 
 @dataclass
 class TargetRecord:
-    """One instance of one scene; the target pixels are kept as a tight patch (everything else is fill)."""
+    """One instance of one scene; the target pixels are kept as a tight patch (everything else is fill), or, in
+    the context form, the patch of its mask box grown by ``context_px`` with every pixel in it."""
 
     scene_dir: Path
     group_id: int
@@ -72,7 +74,7 @@ class TargetRecord:
     n_grasps: int
     center: tuple[int, int]  # mask box centre, frame pixels (the crop centre)
     origin: tuple[int, int] = (0, 0)  # frame pixel of patch[0, 0]
-    patch: np.ndarray | None = None  # (h, w, 3) uint8, fill outside the mask
+    patch: np.ndarray | None = None  # (h, w, 3) uint8, fill outside the mask (context form: all pixels)
     patch_mask: np.ndarray | None = None  # (h, w) bool
     patch_depth: np.ndarray | None = None  # (h, w) float32 m, NaN outside
 
@@ -116,8 +118,11 @@ def read_rgb(path: Path, expect_hw: tuple[int, int] | None = None) -> np.ndarray
     return img
 
 
-def scene_targets(scene_dir: Path, with_pixels: bool = True, depth: bool = False) -> list[TargetRecord]:
-    """Every instance of a scene with a visible mask, positives first-class; pixels cut out when ``with_pixels``."""
+def scene_targets(
+    scene_dir: Path, with_pixels: bool = True, depth: bool = False, context_px: int = 0
+) -> list[TargetRecord]:
+    """Every instance of a scene with a visible mask, positives first-class; pixels cut out when ``with_pixels``
+    (the mask's pixels, or with ``context_px`` > 0 every pixel of its box grown by ``context_px``)."""
     scene_dir = Path(scene_dir)
     meta_path = scene_dir / "meta.json"
     if not meta_path.is_file():
@@ -148,13 +153,15 @@ def scene_targets(scene_dir: Path, with_pixels: bool = True, depth: bool = False
         if with_pixels:
             ys, xs = np.nonzero(mask)
             h, w = mask.shape
-            x0, y0 = max(xs.min() - PATCH_MARGIN, 0), max(ys.min() - PATCH_MARGIN, 0)
-            x1, y1 = min(xs.max() + PATCH_MARGIN + 1, w), min(ys.max() + PATCH_MARGIN + 1, h)
+            margin = max(int(context_px), PATCH_MARGIN)
+            x0, y0 = max(xs.min() - margin, 0), max(ys.min() - margin, 0)
+            x1, y1 = min(xs.max() + margin + 1, w), min(ys.max() + margin + 1, h)
             m = mask[y0:y1, x0:x1]
+            keep = np.ones_like(m) if context_px > 0 else m
             rec.origin, rec.patch_mask = (int(x0), int(y0)), m.copy()
-            rec.patch = np.where(m[..., None], rgb[y0:y1, x0:x1], 0).astype(np.uint8)
+            rec.patch = np.where(keep[..., None], rgb[y0:y1, x0:x1], 0).astype(np.uint8)
             if dep is not None:
-                rec.patch_depth = np.where(m, dep[y0:y1, x0:x1], np.nan).astype(np.float32)
+                rec.patch_depth = np.where(keep, dep[y0:y1, x0:x1], np.nan).astype(np.float32)
         out.append(rec)
     return out
 
@@ -169,9 +176,10 @@ class GraspDataset(Dataset):
     def __init__(
         self, items: list, form: str = "crop", size: int = 320, fill: int = 0, depth: bool = False,
         augment: bool = False, aug: dict | None = None, target_maps: str = "aga", maps: dict | None = None,
-        seed: int = 0,
+        seed: int = 0, context_px: int = 0,
     ):  # fmt: skip
         self.items, self.form, self.size, self.fill, self.depth = items, form, int(size), int(fill), bool(depth)
+        self.context_px = int(context_px) if form == "crop" else 0
         self.augment, self.target_maps, self.maps = augment, target_maps, dict(maps or {})
         self.aug_cfg = GraspAugConfig(**(aug or {}))
         self.aug = build_grasp_augment(self.aug_cfg, fill) if augment else None
@@ -194,11 +202,12 @@ class GraspDataset(Dataset):
             sx0, sy0, sx1, sy1 = max(-x0, 0), max(-y0, 0), min(pw, s - x0), min(ph, s - y0)
             if sx1 > sx0 and sy1 > sy0:
                 m = r.patch_mask[sy0:sy1, sx0:sx1]
+                keep = np.ones_like(m) if self.context_px else m
                 win = (slice(y0 + sy0, y0 + sy1), slice(x0 + sx0, x0 + sx1))
-                img[win][m] = r.patch[sy0:sy1, sx0:sx1][m]
+                img[win][keep] = r.patch[sy0:sy1, sx0:sx1][keep]
                 mask[win] = m
                 if dep is not None and r.patch_depth is not None:
-                    dep[win][m] = r.patch_depth[sy0:sy1, sx0:sx1][m]
+                    dep[win][keep] = r.patch_depth[sy0:sy1, sx0:sx1][keep]
             grasps = [GraspLabel(g.cx - ox, g.cy - oy, g.angle, g.width, g.jaw, g.mode) for g in r.positives]
             return img, mask, grasps, dep
         recs: list[TargetRecord] = self.items[i]
@@ -230,7 +239,9 @@ class GraspDataset(Dataset):
         else:
             maps = render_aga_maps(grasps, hw, **{k: v for k, v in self.maps.items() if not k.startswith("grconv_")})
         item = {k: torch.from_numpy(v) for k, v in maps.items()}
-        item["image"] = torch.from_numpy(network_input(img, dep if self.depth else None))
+        item["image"] = torch.from_numpy(
+            network_input(img, dep if self.depth else None, mask if self.context_px else None)
+        )
         item["grasps"] = torch.tensor([g.as_row() for g in grasps], dtype=torch.float32).reshape(-1, 6)
         item["index"] = i
         return item
@@ -254,17 +265,20 @@ class GraspDataModule(L.LightningDataModule):
     def __init__(
         self, root: str, form: str = "crop", size: int = 320, fill: int = 0, depth: bool = False,
         batch_size: int = 8, num_workers: int = 1, target_maps: str = "aga", maps: dict | None = None,
-        aug: dict | None = None, limit_scenes: dict | int | None = None, seed: int = 0,
+        aug: dict | None = None, limit_scenes: dict | int | None = None, seed: int = 0, context_px: int = 0,
     ):  # fmt: skip
         super().__init__()
         if form not in ("crop", "scene"):
             raise ConfigError(f"data.form={form!r}: choose crop (isolated target) or scene (letterboxed frame)")
         if target_maps not in ("aga", "grconv"):
             raise ConfigError(f"data.target_maps={target_maps!r}: choose aga (AFFGA-Net) or grconv (GR-ConvNet)")
+        if int(context_px) < 0:
+            raise ConfigError(f"data.context_px={context_px} must be >= 0 (0: the paper's masked crop)")
         if int(size) % 16:
             raise ConfigError(f"data.size={size} must be a multiple of 16 (output stride)")
         self.root = Path(root) if root else None
         self.form, self.size, self.fill, self.depth = form, int(size), int(fill), bool(depth)
+        self.context_px = int(context_px) if form == "crop" else 0
         self.batch_size, self.num_workers, self.seed = int(batch_size), int(num_workers), int(seed)
         self.target_maps, self.maps, self.aug = target_maps, dict(maps or {}), dict(aug or {})
         self.limit_scenes = limit_scenes
@@ -276,7 +290,8 @@ class GraspDataModule(L.LightningDataModule):
         if self.root is None:
             return ""
         counts = ",".join(f"{k}={len(v)}" for k, v in self.items.items())
-        return f"{self.root.parent.name}/{self.root.name}@{split_files_digest(self.root)} ({self.form}: {counts})"
+        form = f"{self.form}+context{self.context_px}" if self.context_px else self.form
+        return f"{self.root.parent.name}/{self.root.name}@{split_files_digest(self.root)} ({form}: {counts})"
 
     def _limit(self, split: str) -> int | None:
         lim = self.limit_scenes
@@ -293,7 +308,7 @@ class GraspDataModule(L.LightningDataModule):
         summ, items = SplitSummary(split, scenes=len(dirs)), []
         for d in tqdm(dirs, desc=f"grasp data {split}", unit="scene", disable=None, leave=False):
             try:
-                recs = scene_targets(d, with_pixels=self.form == "crop", depth=self.depth)
+                recs = scene_targets(d, with_pixels=self.form == "crop", depth=self.depth, context_px=self.context_px)
             except DataError as err:
                 summ.bad.append(str(err))
                 continue
@@ -320,7 +335,7 @@ class GraspDataModule(L.LightningDataModule):
         if self.items:
             return
         for split in SPLITS:
-            key = (str(self.root), split, self.form, self.depth, self._limit(split))
+            key = (str(self.root), split, self.form, self.depth, self.context_px, self._limit(split))
             if GraspDataModule.keep_loaded and key in GraspDataModule._loaded:
                 self.items[split], self.summaries[split] = GraspDataModule._loaded[key]
             else:
@@ -335,7 +350,7 @@ class GraspDataModule(L.LightningDataModule):
     def dataset(self, split: str, train: bool = False) -> GraspDataset:
         return GraspDataset(
             self.items[split], self.form, self.size, self.fill, self.depth, augment=train, aug=self.aug,
-            target_maps=self.target_maps, maps=self.maps, seed=self.seed,
+            target_maps=self.target_maps, maps=self.maps, seed=self.seed, context_px=self.context_px,
         )  # fmt: skip
 
     def _loader(self, split: str, train: bool) -> DataLoader:

@@ -54,7 +54,8 @@ class GraspDetector:
         self._check()
         inp = card["input"]
         self.size, self.fill, self.form = int(inp["size"]), int(inp["fill"]), inp["form"]
-        self.use_depth = inp["channels"] == "rgbd"
+        self.use_depth = inp["channels"].startswith("rgbd")
+        self.context_px = int(inp.get("context_px", 0))  # > 0: the target in context + a mask channel
         self.kind = card["decode_kind"]
         self.decode_cfg = dict(card.get("decode", {}))
         self.output_names = [o.name for o in self.session.get_outputs()]
@@ -95,24 +96,33 @@ class GraspDetector:
             )
 
     # ----------------------------------------------------------------------------------------------- core
-    def raw(self, image: np.ndarray, depth: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """Network outputs (batch squeezed) for an image in the input form."""
+    def raw(
+        self, image: np.ndarray, depth: np.ndarray | None = None, mask: np.ndarray | None = None
+    ) -> dict[str, np.ndarray]:
+        """Network outputs (batch squeezed) for an image in the input form (``mask``: the target's mask in it,
+        needed by a context-form model)."""
         if image.shape[:2] != (self.size, self.size) or image.ndim != 3 or image.shape[2] != 3:
             raise ValueError(
                 f"image of shape {image.shape}: the network takes ({self.size}, {self.size}, 3) uint8 RGB"
             )
         if self.use_depth and depth is None:
             raise ValueError("this model takes RGB-D input (card input.channels = rgbd): pass depth=")
-        x = network_input(image, depth if self.use_depth else None)[None]
+        if self.context_px and mask is None:
+            raise ValueError(
+                f"this model takes the target in context (card input.context_px = {self.context_px}): pass mask="
+            )
+        x = network_input(image, depth if self.use_depth else None, mask if self.context_px else None)[None]
         outs = self.session.run(None, {self.card["input"]["name"]: x})
         return {n: o[0] for n, o in zip(self.output_names, outs)}
 
-    def detect(self, image: np.ndarray, depth: np.ndarray | None = None, top_k: int = 1) -> list[Grasp2D]:
+    def detect(
+        self, image: np.ndarray, depth: np.ndarray | None = None, top_k: int = 1, mask: np.ndarray | None = None
+    ) -> list[Grasp2D]:
         """Grasps (best first) in the pixels of ``image`` (already size x size in the network's input form)."""
-        return [_rect_to_grasp(r) for r in self._rects(image, depth, top_k)]
+        return [_rect_to_grasp(r) for r in self._rects(image, depth, top_k, mask)]
 
-    def _rects(self, image, depth, top_k) -> list[GraspRect]:
-        rects = decode(self.raw(image, depth), self.kind, top_k, **self.decode_cfg)
+    def _rects(self, image, depth, top_k, mask=None) -> list[GraspRect]:
+        rects = decode(self.raw(image, depth, mask), self.kind, top_k, **self.decode_cfg)
         thr = float(self.decode_cfg.get("threshold", 0.0))
         return [r for r in rects if r.score >= thr]
 
@@ -124,10 +134,10 @@ class GraspDetector:
         if problem:
             return NoGraspableRegion(problem)
         try:
-            crop = isolate_target(rgb_full, mask, self.size, self.fill, depth=depth)
+            crop = isolate_target(rgb_full, mask, self.size, self.fill, depth=depth, context_px=self.context_px)
         except NoGraspableRegionError as err:
             return NoGraspableRegion(str(err))
-        rects = self._rects(crop.image, crop.depth, top_k)
+        rects = self._rects(crop.image, crop.depth, top_k, crop.mask)
         if not rects:
             return NoGraspableRegion(
                 f"no grasp above score {self.decode_cfg.get('threshold', 0.0)} on the target"

@@ -286,13 +286,16 @@ class Pipeline:
         size = int(getattr(self.detector, "size", 320))  # the grasp net's input side (model card)
         lr = self._low_res(p.frame.rgb)
         m_lr = cv2.resize(inst.mask.astype(np.uint8), lr.shape[1::-1], interpolation=cv2.INTER_NEAREST) > 0
-        crop = isolate_target(lr, m_lr, size=size // k)
+        ctx = int(getattr(self.detector, "context_px", 0))
+        fill = int(getattr(self.detector, "fill", 0))
+        crop = isolate_target(lr, m_lr, size=size // k, fill=fill, context_px=-(-ctx // k))
         big = self.sr(crop.image)
         big_mask = cv2.resize(crop.mask.astype(np.uint8), (size, size), interpolation=cv2.INTER_NEAREST) > 0
-        big[~big_mask] = 0
+        big_kept = cv2.resize(crop.kept.astype(np.uint8), (size, size), interpolation=cv2.INTER_NEAREST) > 0
+        big[~big_kept] = fill  # SR blurs the edge of the fill: what was fill stays fill
         out = []
         ox, oy = crop.offset_xy
-        for g in self.detector.detect(big, top_k=self.top_k):
+        for g in self.detector.detect(big, top_k=self.top_k, mask=big_mask):
             u, v = g.center_px
             out.append(Grasp2D((u + ox * k, v + oy * k), g.angle_rad, g.width_px, g.score, g.jaw_size_px))
         return out

@@ -186,3 +186,34 @@ def test_corrupt_scenes_are_named_and_the_split_keeps_the_good_ones(tmp_path):
     want = [r for recs in good for r in recs if r.positives]
     assert summ.kept == len(want) and [(r.scene_dir, r.group_id) for r in items] == [(r.scene_dir, r.group_id) for r in want]
     assert all(np.array_equal(a.patch, b.patch) for a, b in zip(items, want))
+
+
+def test_context_form_keeps_the_neighbours_near_the_target_and_adds_its_mask():
+    """data.context_px > 0: pixels within context_px of the mask box keep their values, those beyond are fill;
+    the dataset's input gets the target mask as its last channel."""
+    rgb = np.random.default_rng(1).integers(1, 255, (48, 64, 3), dtype=np.uint8)
+    mask = np.zeros((48, 64), bool)
+    mask[20:28, 20:30] = True
+    c = isolate_target(rgb, mask, size=48, fill=7, context_px=4)
+    ox, oy = c.offset_xy
+    assert (c.image[16 - oy, 16 - ox] == rgb[16, 16]).all()  # a neighbour 4 px off the box: kept
+    assert (c.image[15 - oy, 16 - ox] == 7).all() and not c.kept[15 - oy, 16 - ox]  # 5 px off: fill
+    assert c.mask.sum() == mask.sum() and c.kept[c.mask].all()
+    paper = isolate_target(rgb, mask, size=48, fill=7)
+    assert (paper.image[16 - oy, 16 - ox] == 7).all() and (paper.kept == paper.mask).all()
+    x = network_input(c.image, mask=c.mask)
+    assert x.shape == (4, 48, 48) and (x[3] == c.mask).all()
+
+
+def test_context_dataset_items(scenes):
+    dm = GraspDataModule(str(scenes), size=64, num_workers=0, batch_size=2, context_px=6)
+    dm.setup()
+    img, mask, _, _ = dm.dataset("train").canvas(0)
+    paper = GraspDataModule(str(scenes), size=64, num_workers=0)
+    paper.setup()
+    p_img, p_mask, _, _ = paper.dataset("train").canvas(0)
+    assert (mask == p_mask).all() and (img[mask] == p_img[mask]).all()
+    assert (p_img[~p_mask] == 0).all() and (img[~mask] != 0).any()  # the surroundings are visible
+    item = dm.dataset("train")[0]
+    assert item["image"].shape == (4, 64, 64) and set(np.unique(item["image"][3].numpy())) <= {0.0, 1.0}
+    assert "context6" in dm.data_version

@@ -96,6 +96,32 @@ def test_detector_no_graspable_region_and_full_frame_pixels(exported, root):
     assert len(det.detect_on_scene(rgb, top_k=2)) >= 1
 
 
+def test_context_form_trains_exports_and_detects(tmp_path, root):
+    """data.context_px > 0 (the target in context + a mask channel): a 4-channel net, a card that says so, and a
+    detector that builds the same input (ONNX = torch on it)."""
+    from datasets.grasp_crop import isolate_target, network_input
+    from datasets.grasp_data import read_rgb
+    from inference import GraspDetector
+    from training.export import export, load_module
+
+    cfg = _cfg("iaffga", root, tmp_path / "run", ["data.context_px=8", "++trainer.max_steps=2",
+                                                  "trainer.val_check_interval=2", "test=false"])  # fmt: skip
+    train(cfg)
+    onnx = export(tmp_path / "run" / "checkpoints" / "last.ckpt", tmp_path / "models")
+    card = json.loads(onnx.with_suffix(".json").read_text())
+    assert card["input"]["shape"] == [1, 4, 64, 64] and card["input"]["context_px"] == 8
+    assert card["input"]["channels"] == "rgb+mask"
+    det = GraspDetector.from_card(onnx.with_suffix(".json"), threads=1)
+    rgb = read_rgb(root / "scene_000000" / "rgb.png")
+    mask = np.zeros(rgb.shape[:2], bool)
+    mask[50:70, 30:60] = True
+    crop = isolate_target(rgb, mask, 64, 0, context_px=8)
+    ref = load_module(Path(card["checkpoint"])).predict_maps(torch.from_numpy(network_input(crop.image, mask=crop.mask))[None])
+    np.testing.assert_allclose(det.raw(crop.image, mask=crop.mask)["confidence"], ref["confidence"][0], atol=1e-4)
+    with pytest.raises(ValueError, match="pass mask="):
+        det.raw(crop.image)
+
+
 def test_card_that_does_not_match_the_onnx_is_a_clear_error(exported, tmp_path):
     from inference.grasp_detector import GraspCardError, GraspDetector
 

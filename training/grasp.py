@@ -50,7 +50,7 @@ class GraspModule(ExportableModule):
         self, net: DictConfig | dict, loss: DictConfig | dict | None = None, optim: DictConfig | dict | None = None,
         decode: DictConfig | dict | None = None, size: int = 320, depth: bool = False, form: str = "crop",
         fill: int = 0, export_name: str = "iaffga", log_samples: int = 4, monitor: str = "val/rect_acc",
-        monitor_mode: str = "max", recipe_net: DictConfig | dict | None = None,
+        monitor_mode: str = "max", recipe_net: DictConfig | dict | None = None, context_px: int = 0,
     ):  # fmt: skip
         super().__init__()
         net = _plain(net)
@@ -60,10 +60,11 @@ class GraspModule(ExportableModule):
         self.save_hyperparameters(
             {"net": net, "loss": _plain(loss), "optim": _plain(optim), "decode": _plain(decode),
              "size": int(size), "depth": bool(depth), "form": str(form), "fill": int(fill),
+             "context_px": int(context_px) if form == "crop" else 0,
              "export_name": str(export_name), "log_samples": int(log_samples), "monitor": str(monitor),
              "monitor_mode": str(monitor_mode)}
         )  # fmt: skip
-        self.in_ch = 4 if depth else 3
+        self.in_ch = 3 + bool(depth) + bool(self.hparams.context_px)  # RGB [+ depth] [+ target mask]
         self.net = hydra.utils.instantiate(self.hparams.net, in_ch=self.in_ch)
         self.kind = "grconv" if type(self.net).__name__ == "GRConvNet" else "aga"
         loss_cfg = dict(self.hparams.loss)
@@ -198,7 +199,7 @@ class GraspModule(ExportableModule):
     def on_fit_start(self) -> None:
         dm = getattr(self.trainer, "datamodule", None)
         if dm is not None:
-            for key in ("size", "depth", "form", "fill"):
+            for key in ("size", "depth", "form", "fill", "context_px"):
                 if hasattr(dm, key) and getattr(dm, key) != self.hparams[key]:
                     raise ConfigError(f"data.{key}={getattr(dm, key)} but model.{key}={self.hparams[key]}; set them equal")
             bins = getattr(self.net, "angle_bins", None)

@@ -62,10 +62,12 @@ def export_grasp_onnx(module, out_dir: Path, name: str) -> dict:
             "dtype": "float32",
             "form": hp.form,
             "form_note": "crop: isolate_target (the target's mask box centred in a size x size crop, everything "
-            "outside the mask = fill); scene: letterbox_scene (longer side = size, padded with fill)",
+            "outside the mask = fill; with context_px > 0 only the pixels beyond the mask box grown by context_px, "
+            "and the target mask is the last channel); scene: letterbox_scene (longer side = size, padded with fill)",
             "size": s,
             "fill": int(hp.fill),
-            "channels": "rgbd" if hp.depth else "rgb",
+            "context_px": int(hp.get("context_px", 0)),
+            "channels": ("rgbd" if hp.depth else "rgb") + ("+mask" if hp.get("context_px", 0) else ""),
         },
         "normalisation": "rgb / 255, minus the mean of the whole input image (one scalar); depth channel: metres "
         "minus the median valid depth, clipped to +-0.1 m, / 0.1, invalid = 0 (datasets.grasp_crop.network_input)",

@@ -7,6 +7,8 @@ form: crop               # crop: the paper's isolated-target 320x320 crop | scen
 size: 320
 fill: 0                  # value of every pixel outside the target's mask (and of the padding)
 depth: false             # true: RGB-D input (4 channels)
+context_px: 0            # 0: the paper's masked crop; > 0 (ours): the crop keeps the pixels within this many px of
+                         # the target's mask box (the neighbours that block fingers) + a target-mask input channel
 batch_size: 8            # AFFGA-Net
 num_workers: 1
 target_maps: aga         # aga (AFFGA-Net) | grconv (set by model=grconvnet)

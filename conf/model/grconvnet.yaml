@@ -31,6 +31,7 @@ model:
   depth: ${data.depth}
   form: ${data.form}
   fill: ${data.fill}
+  context_px: ${data.context_px}
   export_name: grconvnet
   log_samples: 4
   monitor: val/rect_acc

@@ -42,6 +42,7 @@ model:
   depth: ${data.depth}
   form: ${data.form}
   fill: ${data.fill}
+  context_px: ${data.context_px}
   export_name: iaffga
   log_samples: 4
   monitor: val/rect_acc
