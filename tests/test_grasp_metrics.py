@@ -107,3 +107,18 @@ def test_decode_grconv_angle_from_cos_sin():
     cos, sin = np.full_like(q, math.cos(2 * theta)), np.full_like(q, math.sin(2 * theta))
     (r,) = decode_grconv(q, cos, sin, np.full_like(q, 0.2))
     assert r.angle == pytest.approx(theta % math.pi, abs=1e-4) and r.width == pytest.approx(30.0)
+
+
+def test_wrong_top1_grasps_are_named_by_the_label_they_match():
+    """report=grasp: a wrong top-1 grasp that coincides with a labelled but blocked grasp is counted as such."""
+    from evaluation.reports.grasp import Target, negative_kind, wrong_kind
+
+    blocked = {"on_top": True, "collision_free": False}
+    under = {"on_top": False, "collision_free": True}
+    assert negative_kind(blocked) == "on top, a finger blocked by a neighbour"
+    assert negative_kind(under) == "under another drug"
+    pos = GraspLabel(100, 100, 0.0, 40, 20, "symmetric")
+    neg = GraspLabel(160, 100, 0.0, 40, 20, "symmetric")
+    t = Target(None, 1, "Amo", np.zeros((4, 4), bool), [pos], 2, [(neg, negative_kind(blocked))])
+    assert wrong_kind(GraspRect(161, 101, 0.05, 40, 20, 1.0), t) == "on top, a finger blocked by a neighbour"
+    assert wrong_kind(GraspRect(300, 300, 0.0, 40, 20, 1.0), t) == "matches no labelled grasp"

@@ -51,6 +51,7 @@ class Target:
     mask: np.ndarray
     positives: list[GraspLabel]
     n_grasps: int
+    negatives: list[tuple[GraspLabel, str]] = field(default_factory=list)  # (label, why it is no positive)
 
 
 @dataclass
@@ -76,8 +77,22 @@ def iter_scenes(root: Path, split: str, limit: int | None = None, ids: list[str]
             if m is None or not m.any():
                 continue
             pos = [grasp_label(g) for g in inst.get("grasps", []) if is_positive(g)]
-            st.targets.append(Target(d, int(inst["group_id"]), inst["class"], m, pos, len(inst.get("grasps", []))))
+            neg = [(grasp_label(g), negative_kind(g)) for g in inst.get("grasps", []) if not is_positive(g)]
+            st.targets.append(Target(d, int(inst["group_id"]), inst["class"], m, pos, len(inst.get("grasps", [])), neg))
         yield st
+
+
+def negative_kind(g: dict) -> str:
+    """Why a labelled grasp is no positive: a neighbour blocks a finger, another drug lies on it, or both."""
+    if g.get("on_top"):
+        return "on top, a finger blocked by a neighbour"
+    return "under another drug" + ("" if g.get("collision_free") else ", and a finger blocked")
+
+
+def wrong_kind(pred: GraspRect, t: Target) -> str:
+    """What a wrong top-1 grasp is, by the labels it would match (the rectangle metric against the negatives)."""
+    kinds = sorted({kind for g, kind in t.negatives if rectangle_correct(pred, [g])})
+    return " / ".join(kinds) if kinds else "matches no labelled grasp"
 
 
 def load_detector(path: str | Path, out_dir: Path, name: str, threads: int) -> GraspDetector:
@@ -116,6 +131,8 @@ def score_targets(det: GraspDetector, root: Path, split: str, limit: int | None,
                 rec["grasp"] = {"center_px": list(g.center_px), "angle_rad": g.angle_rad, "width_px": g.width_px,
                                 "jaw_size_px": g.jaw_size_px, "score": g.score}  # fmt: skip
                 rec["rect_correct"] = bool(rectangle_correct(as_rect(g), t.positives)) if t.positives else None
+                if rec["rect_correct"] is False:
+                    rec["wrong_kind"] = wrong_kind(as_rect(g), t)
             out.append(rec)
     return out
 
@@ -276,6 +293,11 @@ def run(cfg: DictConfig) -> Path:
             if r["category"] == "positive" and r["grasp"] is None:
                 reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
         main["positive_no_grasp"] = reasons  # e.g. targets touching the image border
+        wrong: dict[str, int] = {}
+        for r in records:
+            if "wrong_kind" in r:
+                wrong[r["wrong_kind"]] = wrong.get(r["wrong_kind"], 0) + 1
+        main["wrong_top1"] = dict(sorted(wrong.items(), key=lambda kv: -kv[1]))
         main["speed"] = time_detector(det, root, rc.split, int(rc.timing_targets))
         print(f"rect acc {main['rect_acc']:.4f} on {main['n_positive']} targets; {main['speed']['fps_full']:.1f} fps")
         if rc.physical.enabled:

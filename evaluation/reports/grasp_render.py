@@ -38,6 +38,10 @@ def render_main(m: dict) -> list[str]:
     L.append(f"| fps, onnxruntime {sp['threads']} threads, crop + network + decode, 320x320 | {sp['fps_full']:.1f} "
              f"({sp['ms_full']:.1f} ms; network alone {sp['ms_network']:.1f} ms) | >= 20 | "
              f"{_verdict(sp['fps_full'] >= TARGET_FPS)} |")  # fmt: skip
+    if m.get("wrong_top1"):
+        L += ["", "Wrong top-1 grasps on targets with a positive, by the labelled grasp they match (a grasp the "
+              "generator labelled but ruled out):", "", "| wrong top-1 grasp | targets |", "| --- | ---: |"]
+        L += [f"| {k} | {v} |" for k, v in m["wrong_top1"].items()]
     if m.get("positive_no_grasp"):
         L += ["", f"Targets with a positive grasp that got no grasp (counted wrong): {m['positive_no_grasp']}"]
     L += ["", f"Machine load while timing: `{sp['uptime']}` (2 cores shared; process CPU time per detect_on_target "
