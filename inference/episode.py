@@ -14,7 +14,8 @@ Every failure is recorded with its cause and the loop goes on (``Attempt.cause``
 ``plan_infeasible``, ``bad_depth``, ``model_returned_nothing`` / ``no_instance``, ``no_grasp``,
 ``grasp_missed`` (nothing between the fingers after closing), ``slip_drop`` (lost during the lift or the
 transfer), ``collision`` / ``tracking`` (the robot stopped a motion), ``wrong_class``, ``not_in_box``. A target
-that failed to plan is skipped on the next attempt. When nothing is graspable, a push (``inference.push``)
+that failed to plan is skipped on the next attempt, and a grasp that missed or slipped is not tried again
+(``Pipeline.choose_target(avoid=...)``) until an attempt succeeds. When nothing is graspable, a push (``inference.push``)
 slides a blocked drug off the wall and the loop looks again. An unexpected exception ends the episode (cause
 ``error: ...`` with the traceback in the log), never the run.
 """
@@ -56,6 +57,7 @@ class EpisodeRunner:
         self.recorder_factory = recorder_factory
         self.faults = pipeline.faults
         self.push = PushParams.from_config((cfg.get("pipeline") or {}).get("push"))
+        self.last_grasp3d = None  # the Grasp3D of the current attempt (a missed one is not tried again)
 
     # -- simulator judgements (the cell is the referee) ---------------------------------------------
     def _class_of(self, gid: int | None) -> str | None:
@@ -107,12 +109,14 @@ class EpisodeRunner:
 
         return self.pipe.perceive(exclude=exclude)
 
-    def _attempt(self, a: Attempt, rec, blocked: set, order: Order | None) -> None:
+    def _attempt(self, a: Attempt, rec, blocked: set, order: Order | None, failed: list | None = None) -> None:
         t0 = time.perf_counter()
+        self.last_grasp3d = None
         p = self._perceive(rec, blocked, order)
         a.timings_ms.update(p.timings_ms)
         try:
-            target, tm = self.pipe.choose_target(p, reference_yaw=self.pipe.reference_yaw())
+            target, tm = self.pipe.choose_target(p, reference_yaw=self.pipe.reference_yaw(), avoid=failed or ())
+            self.last_grasp3d = target.grasp3d
         except NothingFound as err:
             err.perception = p  # what a push (inference.push) chooses from
             raise
@@ -303,6 +307,7 @@ class EpisodeRunner:
         sim0 = self.cell.sim_time_s
         attempts: list[Attempt] = []
         consecutive, empty_looks, blocked, end, loop_errors = 0, 0, set(), "", 0
+        failed_grasps: list = []  # Grasp3D of the grasps that missed or slipped since the last success
         push_tries: dict = {}  # group_id -> pushes
         while True:
             if not set(self.cell.objects_in_tray()):
@@ -320,7 +325,7 @@ class EpisodeRunner:
             fired0 = dict(self.faults.fired) if self.faults is not None else {}
             nothing = None
             try:
-                self._attempt(a, rec, blocked, order)
+                self._attempt(a, rec, blocked, order, failed_grasps)
             except NothingFound as err:
                 nothing = err
                 a.kind = "perception"
@@ -366,8 +371,10 @@ class EpisodeRunner:
                 continue
             empty_looks = 0
             if a.success:
-                consecutive, blocked = 0, set()
+                consecutive, blocked, failed_grasps = 0, set(), []
                 continue
+            if a.cause in ("grasp_missed", "slip_drop") and getattr(self, "last_grasp3d", None) is not None:
+                failed_grasps.append(self.last_grasp3d)
             if a.cause in ("ik_failure", "plan_infeasible", "no_grasp") and a.target_group is not None:
                 blocked.add(a.target_group)
             consecutive += 1

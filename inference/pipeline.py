@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -134,6 +134,7 @@ class Pipeline:
         self.wall_clearance_m = float(g.get("wall_clearance_m", 0.004))
         self.defer_tilt_deg = float(g.get("defer_tilt_deg", 0.0))
         self.equator_tolerance_m = float(g.get("equator_tolerance_m", 0.003))
+        self.min_insertion_m = float(g.get("min_insertion_m", 0.0))
         self.finger_m = (float(g.get("pad_width_m", 0.02)), float(g.get("finger_thickness_m", 0.01)))
         self.ground_truth = ground_truth
         self.faults = faults
@@ -300,9 +301,12 @@ class Pipeline:
             out.append(Grasp2D((u + ox * k, v + oy * k), g.angle_rad, g.width_px, g.score, g.jaw_size_px))
         return out
 
-    def choose_target(self, p: Perception, reference_yaw: float = 0.0) -> tuple[Target, dict]:
+    def choose_target(
+        self, p: Perception, reference_yaw: float = 0.0, avoid: Sequence[Grasp3D] = ()
+    ) -> tuple[Target, dict]:
         """The best-ranked instance with a grasp that becomes a valid 3-D pose. Returns (target, timings);
-        raises NothingFound when no instance offers one (reasons in the message)."""
+        raises NothingFound when no instance offers one (reasons in the message). ``avoid``: grasps that just
+        failed (the episode loop's memory); a candidate within 15 mm and 20 deg of one is not tried again."""
         t0 = time.perf_counter()
         reasons = []
         order = self._flat_first(p) if p.instances else [-1]
@@ -331,7 +335,8 @@ class Pipeline:
                     continue
                 finally:
                     t_pose += time.perf_counter() - t1
-                wall = self._near_wall(g3) or self._above_equator(inst, g, g3)
+                wall = (self._near_wall(g3) or self._too_shallow(g3) or self._above_equator(inst, g, g3)
+                        or _failed_before(g3, avoid))  # fmt: skip
                 if wall:
                     reasons.append(f"{self._name(inst)}: {wall}")
                     continue
@@ -368,6 +373,15 @@ class Pipeline:
             return ""
         return f"the pads would close above the equator ({1000 * g3.insertion_m:.0f} of {1000 * need:.0f} mm deep)"
 
+    def _too_shallow(self, g3: Grasp3D) -> str:
+        """Why the pads could not reach the target's sides ("" if they can): something seen under a finger's
+        footprint (a taller neighbour) keeps the tips less than ``grasp.min_insertion_m`` below the target's top,
+        so the jaws would close above it."""
+        if g3.insertion_m >= self.min_insertion_m:
+            return ""
+        return (f"the finger tips would stop {1000 * g3.insertion_m:.0f} mm below the target's top (need "
+                f"{1000 * self.min_insertion_m:.0f} mm): something under a finger")  # fmt: skip
+
     def _near_wall(self, g3: Grasp3D) -> str:
         """Why the open fingers would touch a tray wall ("" if they do not): the finger footprints (pad width
         along TCP x, thickness along TCP y, at +-(opening + thickness) / 2) must keep ``wall_clearance_m``
@@ -397,6 +411,16 @@ class Pipeline:
         """The current TCP's jaw-line angle in the world (for the half-turn choice of the next grasp)."""
         T = self.motion.T_world_base @ self.robot.state().T_base_tcp
         return float(math.atan2(T[1, 1], T[0, 1]))
+
+
+def _failed_before(g3: Grasp3D, avoid: Sequence[Grasp3D], dist_m: float = 0.015, yaw_deg: float = 20.0) -> str:
+    """Why ``g3`` is not tried ("" if it is new): the same grasp (position within ``dist_m``, jaw line within
+    ``yaw_deg``, modulo a half turn) failed on an earlier attempt."""
+    for f in avoid:
+        d_yaw = abs((g3.yaw_rad - f.yaw_rad + np.pi / 2) % np.pi - np.pi / 2)
+        if np.linalg.norm(g3.position_world[:2] - f.position_world[:2]) < dist_m and d_yaw < np.radians(yaw_deg):
+            return "the same grasp failed on an earlier attempt"
+    return ""
 
 
 def grasp_rectangle(g: Grasp2D, jaw_px: float | None = None) -> np.ndarray:

@@ -25,8 +25,11 @@ T_WORLD_CAM[2, 3] = CAM_Z
 
 
 class FakeCell:
-    def __init__(self, drugs, lie=None):
-        """drugs: [(class short, x, y, yaw)] lying flat; lie: {group_id: class shown to the perception}."""
+    def __init__(self, drugs, lie=None, misses=0):
+        """drugs: [(class short, x, y, yaw)] lying flat; lie: {group_id: class shown to the perception};
+        misses: the first ``misses`` closes find nothing between the fingers."""
+        self.misses = int(misses)
+        self.closes: list[np.ndarray] = []  # TCP position at each close
         self.layout = load_layout()
         self.kin = self.layout.kinematics()
         self.specs = {s.short: s for s in load_catalog()}
@@ -131,7 +134,10 @@ class FakeCell:
 
     def close_gripper(self):
         tcp = self._tcp_world()[:3, 3]
+        self.closes.append(tcp.copy())
         for k, o in self.objs.items():
+            if len(self.closes) <= self.misses:
+                break
             if o["where"] == "tray" and np.hypot(*(o["pos"][:2] - tcp[:2])) < 0.02 and tcp[2] < o["pos"][2] + o["h"]:
                 self.held = k
         self.sim_time_s += 0.3

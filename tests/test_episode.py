@@ -113,3 +113,14 @@ def test_top_level_n_drugs_reaches_the_loop():
     """``python -m inference n_drugs=5``: the loop budgets 2 * 5 + 5 attempts (it once kept the default 10)."""
     runner, _ = _runner(FakeCell(PILE), ["n_drugs=5"])
     assert runner.n_drugs == 5 and runner.max_attempts == 15
+
+
+def test_a_grasp_that_missed_is_not_tried_again():
+    """The first close misses: the next attempt uses another candidate, not the same grasp (which would miss
+    the same way on a real cell); with one candidate per drug it moves on to another drug."""
+    cell = FakeCell(PILE, misses=1)
+    runner, log = _runner(cell)
+    res = runner.run(0)
+    assert log[0]["cause"] == "grasp_missed" and log[1]["success"]
+    assert np.linalg.norm(cell.closes[1][:2] - cell.closes[0][:2]) > 0.015
+    assert res.end == "tray_empty" and res.removed == 3

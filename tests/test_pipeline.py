@@ -130,3 +130,18 @@ def test_a_grasp_above_a_lying_cylinders_equator_is_not_tried(setup):
     assert pipe._above_equator(inst, None, g3(0.012, width=0.075)) == ""  # an end-cap grasp
     assert pipe._above_equator(inst, None, g3(0.012, top=0.075)) == ""  # standing upright
     assert pipe._above_equator(Instance(inst.mask, "Amo", 1.0), None, g3(0.005)) == ""  # a box
+
+
+def test_shallow_and_repeated_grasps_are_not_tried():
+    from types import SimpleNamespace
+
+    from inference.pipeline import Pipeline, _failed_before
+
+    g3 = SimpleNamespace(position_world=np.array([0.1, 0.0, 0.05]), yaw_rad=0.1, insertion_m=0.002)
+    same = SimpleNamespace(position_world=np.array([0.105, 0.0, 0.05]), yaw_rad=0.1 + np.pi)  # a half turn
+    other = SimpleNamespace(position_world=np.array([0.1, 0.0, 0.05]), yaw_rad=0.1 + np.pi / 2)
+    assert _failed_before(g3, [same]) and not _failed_before(g3, [other]) and not _failed_before(g3, [])
+    pipe = SimpleNamespace(min_insertion_m=0.005)
+    assert "something under a finger" in Pipeline._too_shallow(pipe, g3)
+    g3.insertion_m = 0.01
+    assert Pipeline._too_shallow(pipe, g3) == ""

@@ -24,6 +24,8 @@ grasp:
   pad_width_m: 0.02            # finger footprint (conf/robot/gripper.yaml)
   finger_thickness_m: 0.01
   equator_tolerance_m: 0.003  # a lying cylinder's grasp needs the finger tips within this of its equator
+  min_insertion_m: 0.005      # a grasp whose finger tips cannot get this far below the target's top (a taller
+                              # neighbour under a finger) is not tried: the jaws would close above the drug
   defer_tilt_deg: 20.0        # drugs whose top tilts more (leaning on a neighbour) are tried last; 0 = off
   oracle_recheck_footprints: true  # perception=oracle: redo the labels' finger test without the target's own
                               # pixels (its side faces, seen in perspective, block even a lone drug)
