@@ -219,6 +219,11 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
     rec.event(f"push {action.why}: {1000 * action.distance_m:.0f} mm along {np.round(action.direction, 2).tolist()}")
     a.executed = True
     k = None if action.group_id is None else action.group_id - 1
+    if k is None:  # learned perception names no simulator body: the referee takes the drug under the press point
+        in_tray = [g - 1 for g in runner.cell.objects_in_tray()]
+        if in_tray:
+            pos = runner.cell.drug_positions()
+            k = min(in_tray, key=lambda i: float(np.linalg.norm(pos[i][:2] - action.contact_world[:2])))
     p0 = runner.cell.drug_positions()[k].copy() if k is not None else None
     # the jaws close at the approach's highest point: closing them at the start (the place pose) would grab a
     # drug in the box

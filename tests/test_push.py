@@ -67,6 +67,27 @@ def test_loop_pushes_then_gives_up_on_a_drug_that_does_not_move():
     assert res.end == "nothing_graspable" and res.attempts == 0 and res.loop_errors == 0
 
 
+def test_a_push_on_an_unnamed_instance_is_judged_on_the_drug_under_the_press_point():
+    """Learned perception names no simulator body (group_id None): the referee measures the drug nearest the
+    press point, so an unmoved drug is a push_no_move (it once came out as an unjudged push, cause "")."""
+    cell = WallCell([("Lia", 0.05, WALL_Y - 0.035, 0.0)])
+    cfg, pipe = _pipe(cell)
+    seen = pipe.perceive
+
+    def perceive(exclude=None):
+        p = seen(exclude)
+        for inst in p.instances:
+            inst.group_id = None
+        return p
+
+    pipe.perceive = perceive
+    log = []
+    runner = EpisodeRunner(cell, pipe, OmegaConf.to_container(cfg, resolve=True), log=log.append)
+    runner.run(0)
+    pushes = [a for a in log if a["kind"] == "push"]
+    assert pushes and all(a["cause"] == "push_no_move" and "moved 0 mm" in a["detail"] for a in pushes)
+
+
 def test_push_frees_a_box_on_the_mujoco_cell():
     pytest.importorskip("mujoco")
     from inference.sim.cell import SimCell
