@@ -190,6 +190,10 @@ class GraspDataset(Dataset):
 
     def canvas(self, i: int, jitter: tuple[int, int] = (0, 0)):
         """(image uint8 (S, S, 3), mask (S, S) bool, grasps in canvas pixels, depth or None) of item ``i``."""
+        return self._canvas(i, jitter)[:4]
+
+    def _canvas(self, i: int, jitter: tuple[int, int] = (0, 0)):
+        """``canvas`` + the (S, S) bool region taken from the frame (the rest is fill)."""
         s = self.size
         if self.form == "crop":
             r: TargetRecord = self.items[i]
@@ -197,6 +201,7 @@ class GraspDataset(Dataset):
             img = np.full((s, s, 3), self.fill, np.uint8)
             mask = np.zeros((s, s), bool)
             dep = np.full((s, s), np.nan, np.float32) if self.depth else None
+            kept = np.zeros((s, s), bool)
             ph, pw = r.patch_mask.shape
             x0, y0 = r.origin[0] - ox, r.origin[1] - oy
             sx0, sy0, sx1, sy1 = max(-x0, 0), max(-y0, 0), min(pw, s - x0), min(ph, s - y0)
@@ -206,10 +211,11 @@ class GraspDataset(Dataset):
                 win = (slice(y0 + sy0, y0 + sy1), slice(x0 + sx0, x0 + sx1))
                 img[win][keep] = r.patch[sy0:sy1, sx0:sx1][keep]
                 mask[win] = m
+                kept[win] = keep
                 if dep is not None and r.patch_depth is not None:
                     dep[win][keep] = r.patch_depth[sy0:sy1, sx0:sx1][keep]
             grasps = [GraspLabel(g.cx - ox, g.cy - oy, g.angle, g.width, g.jaw, g.mode) for g in r.positives]
-            return img, mask, grasps, dep
+            return img, mask, grasps, dep, kept
         recs: list[TargetRecord] = self.items[i]
         scene_dir = recs[0].scene_dir
         rgb = read_rgb(scene_dir / "rgb.png")
@@ -224,15 +230,17 @@ class GraspDataset(Dataset):
             for r in recs
             for g in r.positives
         ]
-        return img, mask, grasps, dep
+        return img, mask, grasps, dep, mask
 
     def __getitem__(self, i: int) -> dict:
         jit = (0, 0)
         if self.augment and self.form == "crop" and self.aug_cfg.jitter_px:
             jit = tuple(int(v) for v in self.rng.integers(-self.aug_cfg.jitter_px, self.aug_cfg.jitter_px + 1, 2))
-        img, mask, grasps, dep = self.canvas(i, jit)
-        if self.aug is not None:
-            img, mask, grasps, dep = apply_grasp_augment(self.aug, img, mask, grasps, dep, self.fill)
+        img, mask, grasps, dep, kept = self._canvas(i, jit)
+        if self.aug is not None:  # the context form keeps its context through the warp (not only the mask)
+            img, mask, grasps, dep = apply_grasp_augment(
+                self.aug, img, mask, grasps, dep, self.fill, keep=kept if self.context_px else None
+            )
         hw = (self.size, self.size)
         if self.target_maps == "grconv":
             maps = render_grconv_maps(grasps, hw, self.maps.get("grconv_width_clip", 150.0))

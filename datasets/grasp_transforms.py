@@ -55,7 +55,7 @@ def build_grasp_augment(cfg: GraspAugConfig | dict | None = None, fill: int = 0)
             ),
         ],
         keypoint_params=A.KeypointParams(format="xy", remove_invisible=False),
-        additional_targets={"depth": "mask"},
+        additional_targets={"depth": "mask", "keep": "mask"},
     )
 
 
@@ -93,20 +93,26 @@ def apply_grasp_augment(
     grasps: list[GraspLabel],
     depth: np.ndarray | None = None,
     fill: int = 0,
+    keep: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, list[GraspLabel], np.ndarray | None]:
-    """Augment one canvas; grasps whose centre leaves it are dropped. Returns image, mask, grasps, depth."""
+    """Augment one canvas; grasps whose centre leaves it are dropped. Returns image, mask, grasps, depth.
+    Pixels outside ``keep`` (default: the target mask; the context form passes its kept region) become ``fill``
+    again after the warp."""
     kw = {"image": image, "mask": mask.astype(np.uint8), "keypoints": grasp_keypoints(grasps)}
     if depth is not None:
         kw["depth"] = np.nan_to_num(depth, nan=0.0).astype(np.float32)
+    if keep is not None:
+        kw["keep"] = keep.astype(np.uint8)
     r = aug(**kw)
     m = r["mask"].astype(bool)
+    k = r["keep"].astype(bool) if keep is not None else m
     img = r["image"]
-    img[~m] = fill
+    img[~k] = fill
     new = grasps_from_keypoints(np.asarray(r["keypoints"])[:, :2], grasps) if grasps else []
     h, w = m.shape
     new = [g for g in new if 0 <= g.cx < w and 0 <= g.cy < h]
     d = None
     if depth is not None:
         d = r["depth"].astype(np.float32)
-        d[(~m) | (d <= 0)] = np.nan
+        d[(~k) | (d <= 0)] = np.nan
     return img, m, new, d

@@ -217,3 +217,9 @@ def test_context_dataset_items(scenes):
     item = dm.dataset("train")[0]
     assert item["image"].shape == (4, 64, 64) and set(np.unique(item["image"][3].numpy())) <= {0.0, 1.0}
     assert "context6" in dm.data_version
+    # the training augmentation keeps the context too (it once re-filled everything outside the mask after
+    # the warp, so the net trained on masked crops and was validated on context crops)
+    x = dm.dataset("train", train=True)[0]["image"].numpy()
+    rgb, target = x[:3], x[3] > 0.5
+    fill = rgb[:, 0, 0][:, None]  # the corner is beyond the context box: fill
+    assert (np.abs(rgb[:, ~target] - fill) > 1e-6).any(axis=0).sum() > 50
