@@ -10,4 +10,4 @@ defaults:
   - _self_
 
 data:
-  context_px: 32           # (first run, stopped at step 919: learns slower than the masked crop, README) px around the mask box kept (finger thickness 10 mm + clearance ~ 20 px at 0.6 m, + slack)
+  context_px: 32           # px around the mask box kept (finger thickness 10 mm + clearance ~ 20 px at 0.6 m, + slack)
