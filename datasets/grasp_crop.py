@@ -23,9 +23,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-DEPTH_CLIP_M = (
-    0.1  # depth channel: metres relative to the target's (or scene's) median depth, clipped to +-0.1
-)
+DEPTH_CLIP_M = 0.1  # depth channel: metres relative to the target's (or scene's) median depth, clipped to +-0.1
 
 
 class NoGraspableRegionError(ValueError):
@@ -145,9 +143,7 @@ def letterbox_scene(
     if depth is None:
         return out, scale, (px, py)
     d = np.full((size, size), np.nan, np.float32)
-    d[py : py + nh, px : px + nw] = cv2.resize(
-        np.asarray(depth, np.float32), (nw, nh), interpolation=cv2.INTER_NEAREST
-    )
+    d[py : py + nh, px : px + nw] = cv2.resize(np.asarray(depth, np.float32), (nw, nh), interpolation=cv2.INTER_NEAREST)
     return out, scale, (px, py), d
 
 

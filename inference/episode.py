@@ -373,7 +373,7 @@ class EpisodeRunner:
             if a.success:
                 consecutive, blocked, failed_grasps = 0, set(), []
                 continue
-            if a.cause in ("grasp_missed", "slip_drop") and getattr(self, "last_grasp3d", None) is not None:
+            if a.cause in ("grasp_missed", "slip_drop") and self.last_grasp3d is not None:
                 failed_grasps.append(self.last_grasp3d)
             if a.cause in ("ik_failure", "plan_infeasible", "no_grasp") and a.target_group is not None:
                 blocked.add(a.target_group)

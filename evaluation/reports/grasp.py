@@ -130,9 +130,10 @@ def score_targets(det: GraspDetector, root: Path, split: str, limit: int | None,
                 g = res[0]
                 rec["grasp"] = {"center_px": list(g.center_px), "angle_rad": g.angle_rad, "width_px": g.width_px,
                                 "jaw_size_px": g.jaw_size_px, "score": g.score}  # fmt: skip
-                rec["rect_correct"] = bool(rectangle_correct(as_rect(g), t.positives)) if t.positives else None
+                rect = as_rect(g)
+                rec["rect_correct"] = bool(rectangle_correct(rect, t.positives)) if t.positives else None
                 if rec["rect_correct"] is False:
-                    rec["wrong_kind"] = wrong_kind(as_rect(g), t)
+                    rec["wrong_kind"] = wrong_kind(rect, t)
             out.append(rec)
     return out
 
