@@ -34,6 +34,7 @@ from torch.utils.data import DataLoader, Dataset
 
 from datasets.errors import ConfigError, DataError
 from datasets.splits import make_splits, split_files_digest
+from datasets.sr_textures import procedural_textures
 
 log = logging.getLogger(__name__)
 
@@ -276,6 +277,8 @@ class SRDataModule(L.LightningDataModule):
         seed: int = 0,
         lr_source: str = "file",
         clean_fraction: float = 0.0,
+        texture_images: int = 0,
+        texture_size: int = 192,
     ):
         super().__init__()
         if source not in ("pairs", "folder"):
@@ -290,6 +293,12 @@ class SRDataModule(L.LightningDataModule):
         if not 0.0 <= float(clean_fraction) <= 1.0:
             raise ConfigError(f"data.clean_fraction={clean_fraction}: must be in [0, 1]")
         self.lr_source, self.clean_fraction = lr_source, float(clean_fraction)
+        if int(texture_images) < 0 or int(texture_size) < 2 * int(scale):
+            raise ConfigError(
+                f"data.texture_images={texture_images} / data.texture_size={texture_size}: the count must be >= 0 "
+                f"and the side >= 2 x data.scale"
+            )
+        self.texture_images, self.texture_size = int(texture_images), int(texture_size)
         if int(scale) < 2:
             raise ConfigError(f"data.scale={scale}: the upscaling factor must be an integer >= 2")
         self.root, self.source, self.scale = Path(root), source, int(scale)
@@ -322,6 +331,8 @@ class SRDataModule(L.LightningDataModule):
             images, _ = list_folder_images(self.root)
             sizes = [str(len(v)) for v in split_folder(images, self.root, self.seed).values()]
             detail = f"folder, degraded {self.degradation_text}"
+        if self.texture_images:
+            detail += f"; train + {self.texture_images} procedural textures {self.texture_size}px"
         return f"{self.root.parent.name}/{self.root.name} ({detail}; splits train/val/test {'/'.join(sizes)})"
 
     @property
@@ -358,6 +369,16 @@ class SRDataModule(L.LightningDataModule):
             )
         return pairs
 
+    def texture_pairs(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(LR, HR) of ``texture_images`` procedural textures (``datasets.sr_textures``), each degraded with this
+        module's range (blur, noise, clean_fraction) from its own seed; added to the TRAIN split only."""
+        pairs = []
+        for i, hr in enumerate(procedural_textures(self.texture_images, self.texture_size, self.seed)):
+            hr = crop_to_multiple(hr, self.scale)
+            seed = image_seed(self.seed, f"texture_{i:05d}")
+            pairs.append((degrade(hr, self.scale, self.blur_sigma, self.noise_sigma, seed, self.clean_fraction), hr))
+        return pairs
+
     def _load_folder_split(self, split: str):
         images, others = list_folder_images(self.root)
         report = LoadReport(split, skipped=list(others))
@@ -380,6 +401,9 @@ class SRDataModule(L.LightningDataModule):
         for split in wanted:
             if split not in self.pairs:
                 self.pairs[split] = self.load_split(split)
+        if "train" in wanted and self.texture_images and not getattr(self, "_textures_added", False):
+            self.pairs["train"] = self.pairs["train"] + self.texture_pairs()
+            self._textures_added = True
         if "val" in self.pairs and self.max_val_images:
             self.pairs["val"] = self.pairs["val"][: int(self.max_val_images)]
 

@@ -114,6 +114,37 @@ def test_controller_tracks_a_planned_transfer_to_a_millimetre(cell):
     np.testing.assert_allclose(cell.robot.state().T_base_tcp, kin.forward(q[3]), atol=1e-3)
 
 
+def test_a_window_continues_from_the_previous_windows_reference_not_the_lagging_arm(cell):
+    from inference.motion import TimeWindow
+
+    cell.reset(1, n_drugs=1)
+    kin = cell.layout.kinematics()
+    q = random_problems(1, 4, kin, Limits.ur5())[0][0]
+    planner = Planner.from_config(
+        load_config("exact", [f"kinematics.tool_offset={list(cell.layout.tool_offset)}"])
+    )
+    traj = planner.plan(q)
+    robot = cell.robot
+    robot.set_joints_now(q[0])
+    half = traj.duration / 2
+    first = robot.execute(TimeWindow(traj, 0.0, half))
+    assert first.ok, first.reason
+    assert robot.flowing  # the arm is still moving: the next window goes on from the reference
+    # the arm lags its reference by 0.03 rad on the wrist roll (about the tool axis: the TCP does not move);
+    # the old check compared the window's start with these measured angles and refused the rest of the move
+    cell.data.qpos[robot.tracker.qadr[5]] += 0.03
+    rest = robot.execute(TimeWindow(traj, half, traj.duration, settle=True))
+    assert rest.ok, rest.reason
+    assert not robot.flowing
+    np.testing.assert_allclose(robot.state().T_base_tcp, kin.forward(q[3]), atol=1e-3)
+    # a continuation that does not start where the previous window's reference ended is still refused
+    assert robot.execute(TimeWindow(traj, 0.0, half)).ok is False  # at rest at the goal, not at q[0]
+    robot.set_joints_now(q[0])
+    assert robot.execute(TimeWindow(traj, 0.0, half)).ok
+    res = robot.execute(TimeWindow(traj, half + 0.2, traj.duration, settle=True))
+    assert not res.ok and "previous window's last reference" in res.reason
+
+
 def _ik_near(kin, T_base, ref):
     """IK nearest ``ref`` over both half-turn equivalents of a parallel-jaw grasp."""
     flip = np.eye(4)

@@ -195,3 +195,33 @@ def test_bad_lr_source_and_clean_fraction_name_the_key(tmp_path):
         SRDataModule(str(tmp_path), lr_source="rgb_lr")
     with pytest.raises(ConfigError, match="data.clean_fraction"):
         SRDataModule(str(tmp_path), lr_source="degrade", clean_fraction=1.5)
+
+
+def test_procedural_textures_are_seeded_detailed_and_join_only_the_train_split(tmp_path):
+    from datasets.sr_textures import FAMILIES, procedural_texture, procedural_textures
+
+    a, b = procedural_textures(3, 64, seed=5), procedural_textures(3, 64, seed=5)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert not np.array_equal(a[0], procedural_textures(1, 64, seed=6)[0])
+    for family in FAMILIES:
+        tex = procedural_texture(96, seed=1, family=family)
+        assert tex.shape == (96, 96, 3) and tex.dtype == np.uint8
+        # fine detail: the clean x2 area downscale + bicubic back loses a visible part of the signal
+        back = cv2.resize(cv2.resize(tex, (48, 48), interpolation=cv2.INTER_AREA), (96, 96),
+                          interpolation=cv2.INTER_CUBIC)
+        assert np.abs(back.astype(float) - tex).mean() > 0.5, family
+    with pytest.raises(ValueError, match="texture family"):
+        procedural_texture(32, 0, family="marble")
+
+    _make_scenes(tmp_path)
+    dm = SRDataModule(str(tmp_path), source="pairs", patch_size=16, texture_images=4, texture_size=64,
+                      lr_source="degrade", clean_fraction=1.0)
+    dm.setup("fit")
+    dm.setup("fit")  # a second setup does not add them twice
+    assert [len(dm.pairs[s]) for s in ("train", "val")] == [3 + 4, 1]
+    lr, hr = dm.pairs["train"][-1]
+    assert lr.shape == (32, 32, 3) and hr.shape == (64, 64, 3)
+    assert np.array_equal(lr, cv2.resize(hr, (32, 32), interpolation=cv2.INTER_AREA))  # clean_fraction=1
+    assert "4 procedural textures 64px" in dm.data_version
+    with pytest.raises(ConfigError, match="data.texture_images"):
+        SRDataModule(str(tmp_path), texture_images=-1)

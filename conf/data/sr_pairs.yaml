@@ -14,5 +14,8 @@ lr_source: file          # file: the generator's rgb_lr.png | degrade: LR re-mad
 blur_sigma: [0.5, 1.2]   # source=folder or lr_source=degrade (default: as conf/datagen.yaml lowres)
 noise_sigma: [1.0, 4.0]
 clean_fraction: 0.0      # probability of the clean x k downscale (blur 0, noise 0) per image
+texture_images: 0        # procedural textures (datasets/sr_textures.py: grain, bricks, gratings, print) added to
+                         # the TRAIN split, degraded with the range above; 0: none
+texture_size: 192        # their HR side in pixels
 max_val_images: null
 seed: ${seed}

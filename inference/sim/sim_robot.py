@@ -81,6 +81,8 @@ class SimRobot:
         self._pair = np.outer(self._is_robot, self._is_env) | np.outer(self._is_env, self._is_robot)
         self.stop_on_collision = bool(coll.get("stop_on_collision", True))
         self.q_cmd = self.tracker.q  # the last commanded joint reference (held between motions)
+        # the last motion was a window that the next one continues (no settle at its end)
+        self.flowing = False
 
     # -- state ---------------------------------------------------------------------------------------
     @property
@@ -108,6 +110,7 @@ class SimRobot:
         self.data.qpos[self.tracker.qadr] = q
         self.data.qvel[self.tracker.dadr] = 0.0
         self.q_cmd = np.asarray(q, dtype=float).copy()
+        self.flowing = False
         mujoco.mj_forward(self.model, self.data)
 
     # -- contacts ------------------------------------------------------------------------------------
@@ -152,11 +155,14 @@ class SimRobot:
             return ExecutionResult(False, f"invalid trajectory: {exc}")
         if not np.isfinite(duration) or duration < 0 or q0.shape != (6,) or not np.all(np.isfinite(q0)):
             return ExecutionResult(False, f"invalid trajectory: duration {duration}, start {q0}")
-        start_gap = float(np.abs(q0 - self.tracker.q).max())
-        if start_gap > 0.02:
-            return ExecutionResult(
-                False, f"trajectory starts {start_gap:.3f} rad away from the arm's current joint angles"
-            )
+        # A window that continues a moving one starts where the previous window's REFERENCE ended: the arm lags
+        # its reference in motion (the TCP tracking check bounds that lag), so its measured angles are not the
+        # start. Any other motion starts from rest and must start at the arm's measured angles.
+        flowing, self.flowing = self.flowing, False
+        start_gap = float(np.abs(q0 - (self.q_cmd if flowing else self.tracker.q)).max())
+        if start_gap > (1e-3 if flowing else 0.02):
+            where = "the previous window's last reference" if flowing else "the arm's current joint angles"
+            return ExecutionResult(False, f"trajectory starts {start_gap:.3f} rad away from {where}")
         dt = self.model.opt.timestep
         n_move = int(np.ceil(duration / dt))
         # a part of a motion (``inference.motion.TimeWindow``, settle = False) flows on into the next part
@@ -169,7 +175,9 @@ class SimRobot:
         if np.any(q_ref < lo - 1e-9) or np.any(q_ref > hi + 1e-9):
             return ExecutionResult(False, "invalid trajectory: outside the joint position limits")
         tcp_ref = (self.T_world_base @ self.kinematics.forward(q_ref))[:, :3, 3]
-        return self._track(q_ref, qd_ref, qdd_ref, tcp_ref, t_rel)
+        result = self._track(q_ref, qd_ref, qdd_ref, tcp_ref, t_rel)
+        self.flowing = result.ok and settle == 0
+        return result
 
     def _track(self, q_ref, qd_ref, qdd_ref, tcp_ref, t_rel) -> ExecutionResult:
         m, d, tr = self.model, self.data, self.tracker
@@ -226,6 +234,7 @@ class SimRobot:
 
     def hold(self, n_steps: int) -> str | None:
         """Hold ``q_cmd`` for ``n_steps`` physics steps; returns the first arm collision seen, if any."""
+        self.flowing = self.flowing and n_steps == 0
         zero = np.zeros(6)
         hit = None
         mujoco.mj_forward(self.model, self.data)
