@@ -120,6 +120,10 @@ def test_context_form_trains_exports_and_detects(tmp_path, root):
     np.testing.assert_allclose(det.raw(crop.image, mask=crop.mask)["confidence"], ref["confidence"][0], atol=1e-4)
     with pytest.raises(ValueError, match="pass mask="):
         det.raw(crop.image)
+    from evaluation.reports.grasp import time_detector  # report=grasp's fps figure on a context-form model
+
+    speed = time_detector(det, root, "train", 2, repeats=1)
+    assert speed["n"] >= 1 and speed["ms_network"] > 0
 
 
 def test_card_that_does_not_match_the_onnx_is_a_clear_error(exported, tmp_path):

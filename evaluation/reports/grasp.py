@@ -164,6 +164,13 @@ def time_detector(det: GraspDetector, root: Path, split: str, n: int, repeats: i
         det.detect_on_target(rgb, m)
     full, net = [], []
     x = np.zeros((det.size, det.size, 3), np.uint8)
+    # the network alone on a blank input of the card's form (a context-form model also takes the target's mask)
+    net_extra = {}
+    if det.use_depth:
+        net_extra["depth"] = np.ones((det.size, det.size), np.float32)
+    if det.context_px:
+        net_extra["mask"] = np.zeros((det.size, det.size), bool)
+        net_extra["mask"][det.size // 4 : 3 * det.size // 4, det.size // 4 : 3 * det.size // 4] = True
     c0 = time.process_time()
     for _ in range(repeats):
         for rgb, m in samples:
@@ -171,7 +178,7 @@ def time_detector(det: GraspDetector, root: Path, split: str, n: int, repeats: i
             det.detect_on_target(rgb, m)
             full.append((time.perf_counter() - t0) * 1000)
             t0 = time.perf_counter()
-            det.raw(x)
+            det.raw(x, **net_extra)
             net.append((time.perf_counter() - t0) * 1000)
     cpu_ms = (time.process_time() - c0) * 1000 / len(full)  # process CPU (all threads) per crop+network+decode + network
     ms = float(np.median(full))
