@@ -5,6 +5,8 @@
 # shipped grasp_cpu model's wrong top-1 grasps on 60 test scenes, 14 of 22 matched a labelled grasp that is on top
 # but blocked by a neighbour (README "Grasp detection"). Here the crop
 # keeps every pixel within context_px of the target's mask box and the target's mask is a 4th input channel.
+# Measured at the full 70-min budget (README "Grasp detection"): test rectangle metric 88.09 % (masked 87.83 %),
+# physical 84.5 % on 200 targets (masked 84.5 %): a tie, so grasp_cpu's masked crop stays the default.
 defaults:
   - grasp_cpu
   - _self_
