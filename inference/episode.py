@@ -183,6 +183,11 @@ class EpisodeRunner:
             rec.event(a.cause)
             self._recover(rec)
             return
+        a.jaw_gap_m = float(opening)
+        named, why = self.pipe.class_from_jaw_gap(a.target_class, opening)
+        if named != a.target_class:  # the jaws measured another drug than the segmenter named
+            a.perceived_class, a.target_class = a.target_class, named
+            rec.event("re-named by the jaw gap: " + why)
         q_now = robot.state().q  # closing on the drug may nudge the wrist: the transfer starts where the arm is
         if np.abs(q_now - plan.waypoints["transfer"][0]).max() > 0.005:
             wp = plan.waypoints["transfer"].copy()

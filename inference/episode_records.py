@@ -20,6 +20,8 @@ class Attempt:
     held_group: int | None = None
     held_class: str | None = None
     lift_m: float | None = None
+    jaw_gap_m: float | None = None  # the gap between the pads once closed on the drug
+    perceived_class: str | None = None  # set when the jaw gap re-named the target (target_class is the new name)
     sim_time_s: float = 0.0  # simulated time this attempt took
     sim_start_s: float = 0.0
     wall_s: float = 0.0

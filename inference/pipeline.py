@@ -136,6 +136,9 @@ class Pipeline:
         self.equator_tolerance_m = float(g.get("equator_tolerance_m", 0.003))
         self.min_insertion_m = float(g.get("min_insertion_m", 0.0))
         self.finger_m = (float(g.get("pad_width_m", 0.02)), float(g.get("finger_thickness_m", 0.01)))
+        self.jaw_class_check = bool(g.get("jaw_class_check", False)) and self.perception != "oracle"
+        self.jaw_pad_press_m = float(g.get("jaw_pad_press_m", 0.0007))
+        self.jaw_class_tolerance_m = float(g.get("jaw_class_tolerance_m", 0.0015))
         self.ground_truth = ground_truth
         self.faults = faults
         self.segmenter = self.detector = self.sr = None
@@ -343,6 +346,34 @@ class Pipeline:
                 timings = {"grasp": (time.perf_counter() - t0 - t_pose) * 1e3, "pose": t_pose * 1e3}
                 return Target(idx, inst, g, g3), timings
         raise NothingFound("no graspable target: " + "; ".join(reasons[:6]))
+
+    def class_from_jaw_gap(self, class_name: str | None, gap_m: float) -> tuple[str | None, str]:
+        """(class, why): the drug class the closed jaws measure. The pads close on the drug and stop at its width
+        across the closing line less ``grasp.jaw_pad_press_m`` (the pads press in; measured in the cell: 0.6-0.8
+        mm on the four cylinders). The perceived class stands when one of its catalog sizes explains the gap
+        within ``grasp.jaw_class_tolerance_m``; otherwise, when exactly ONE other class of the same shape does,
+        the target is re-named to it (the segmenter's weakest confusion, Niuhuang 25 mm seen as Vitamin E 30
+        mm, is 5 mm apart at the jaws). Anything else (a neighbour between the pads, a tilted hold) leaves the
+        name as perceived. Off (``grasp.jaw_class_check``) or with oracle perception: the name stands."""
+        if not self.jaw_class_check or class_name is None or not np.isfinite(gap_m) or gap_m <= 0:
+            return class_name, ""
+        specs = self.selector.specs
+        spec = specs.get(class_name)
+        if spec is None:
+            return class_name, ""
+        width = gap_m + self.jaw_pad_press_m
+
+        def miss(s) -> float:
+            return min(abs(d / 1000 - width) for d in s.size_mm)
+
+        if miss(spec) <= self.jaw_class_tolerance_m:
+            return class_name, ""
+        fits = [n for n, s in specs.items() if n != class_name and s.shape == spec.shape
+                and miss(s) <= self.jaw_class_tolerance_m]  # fmt: skip
+        if len(fits) != 1:
+            return class_name, ""
+        sizes = "/".join(f"{d:g}" for d in specs[fits[0]].size_mm)
+        return fits[0], f"jaw gap {1000 * gap_m:.1f} mm fits {fits[0]} ({sizes} mm), not {class_name}"
 
     def _flat_first(self, p: Perception) -> list[int]:
         """The ranking with drugs whose top tilts more than ``grasp.defer_tilt_deg`` (leaning on a neighbour)

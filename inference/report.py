@@ -48,6 +48,14 @@ def _pm(values) -> str:
     return f"{100 * v.mean():.1f} ± {100 * v.std(ddof=1 if v.size > 1 else 0):.1f} %"
 
 
+def _renamed(attempts: list[dict]) -> str:
+    """How many targets the closed jaws re-named (``Pipeline.class_from_jaw_gap``), and how many of those the
+    referee's class of the lifted drug confirms."""
+    renamed = [a for a in attempts if a.get("perceived_class")]
+    right = sum(1 for a in renamed if a.get("held_class") == a.get("target_class"))
+    return f"{right}/{len(renamed)}"
+
+
 def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp pick-and-place") -> str:
     run_dir = Path(run_dir)
     episodes = read_jsonl(run_dir / "episodes.jsonl")
@@ -110,6 +118,7 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
         f"| pushes (inference.push): moved the drug / tried | {n_moved}/{n_push} |",
         f"| simulation speed (sim s / wall s, rendering and perception included) | {sim_s / max(wall_s, 1e-9):.2f} |",
         f"| loop errors (unexpected exceptions) | {sum(e.get('loop_errors', 0) for e in episodes)} |",
+        f"| targets re-named by the jaw gap (grasp.jaw_class_check): right / all | {_renamed(attempts)} |",
         "",
     ]
     ends: dict[str, int] = {}

@@ -25,10 +25,11 @@ T_WORLD_CAM[2, 3] = CAM_Z
 
 
 class FakeCell:
-    def __init__(self, drugs, lie=None, misses=0):
+    def __init__(self, drugs, lie=None, misses=0, true_gaps=False):
         """drugs: [(class short, x, y, yaw)] lying flat; lie: {group_id: class shown to the perception};
-        misses: the first ``misses`` closes find nothing between the fingers."""
-        self.misses = int(misses)
+        misses: the first ``misses`` closes find nothing between the fingers; true_gaps: the closed jaws stop at
+        the held drug's middle size less 0.7 mm (as the MuJoCo pads do), else at 50 mm."""
+        self.misses, self.true_gaps = int(misses), bool(true_gaps)
         self.closes: list[np.ndarray] = []  # TCP position at each close
         self.layout = load_layout()
         self.kin = self.layout.kinematics()
@@ -142,4 +143,6 @@ class FakeCell:
                 self.held = k
         self.sim_time_s += 0.3
         self.opening = 0.05 if self.held else 0.0
+        if self.held and self.true_gaps:
+            self.opening = sorted(self.specs[self.objs[self.held]["class"]].size_mm)[1] / 1000 - 0.0007
         return self.opening

@@ -40,6 +40,32 @@ def test_class_check_rejects_a_wrong_drug():
     assert res.unfilled == {"Amo": 1}
 
 
+def test_the_jaw_gap_renames_a_misnamed_drug_and_only_when_one_class_fits():
+    """Learned perception's Niuhuang-seen-as-Vitamin-E case: the closed jaws measure the drug; the name changes only
+    when the perceived class's sizes do not explain the gap and exactly one other class of its shape does."""
+    cell = FakeCell([("Cel", 0.05, 0.0, 0.3)], lie={1: "Amo"}, true_gaps=True)  # a Cel (55 mm wide) seen as Amo
+    runner, log = _runner(cell)
+    pipe = runner.pipe
+    assert pipe.class_from_jaw_gap("VE", 0.0240)[0] == "VE"  # oracle perception: off
+    pipe.jaw_class_check = True  # (what perception=learned sets from grasp.jaw_class_check)
+    assert pipe.class_from_jaw_gap("VE", 0.02404)[0] == "Niu"  # 25 mm cylinder: the cell's measured 24.04 mm
+    assert pipe.class_from_jaw_gap("Niu", 0.02404) == ("Niu", "")
+    assert pipe.class_from_jaw_gap("VE", 0.02922) == ("VE", "")  # 30 mm: measured 29.22 mm
+    assert pipe.class_from_jaw_gap("VE", 0.0450)[0] == "VE"  # no cylinder is 45.7 mm: leave the name
+    assert pipe.class_from_jaw_gap("Amo", 0.0593)[0] == "Amo"  # 60 mm: Ban AND Hyd fit, so no re-name
+    assert pipe.class_from_jaw_gap("Amo", float("nan"))[0] == "Amo"
+    res = runner.run(0)
+    a = log[0]
+    assert a["success"] and a["perceived_class"] == "Amo" and a["target_class"] == "Cel" == a["held_class"]
+    assert abs(a["jaw_gap_m"] - 0.0543) < 1e-9 and res.successes == 1
+    # the referee's class check still decides an order: a Cel is not an Amo, whatever the jaws said
+    cell2 = FakeCell([("Cel", 0.05, 0.0, 0.3)], lie={1: "Amo"}, true_gaps=True)
+    runner2, log2 = _runner(cell2)
+    runner2.pipe.jaw_class_check = True
+    res2 = runner2.run(0, order_text="Amo:1")
+    assert log2[0]["cause"] == "wrong_class" and cell2.objects_in_box() == [] and res2.unfilled == {"Amo": 1}
+
+
 def test_order_that_cannot_be_filled_is_reported():
     cell = FakeCell(PILE)
     runner, log = _runner(cell)

@@ -26,6 +26,10 @@ grasp:
   equator_tolerance_m: 0.003  # a lying cylinder's grasp needs the finger tips within this of its equator
   min_insertion_m: 0.005      # a grasp whose finger tips cannot get this far below the target's top (a taller
                               # neighbour under a finger) is not tried: the jaws would close above the drug
+  jaw_class_check: true       # learned perception: once closed, the jaw gap can re-name the target (ours: the
+                              # segmenter's Niuhuang/Vitamin E confusion is 5 mm apart at the jaws); false = off
+  jaw_pad_press_m: 0.0007     # gap = drug width - this (pads press in; measured on the cell's four cylinders)
+  jaw_class_tolerance_m: 0.0015  # a class explains the gap when one of its sizes is this close
   defer_tilt_deg: 20.0        # drugs whose top tilts more (leaning on a neighbour) are tried last; 0 = off
   oracle_recheck_footprints: true  # perception=oracle: redo the labels' finger test without the target's own
                               # pixels (its side faces, seen in perspective, block even a lone drug)
