@@ -4,8 +4,9 @@
 # does not hurt a camera whose frames are not blurred and noisy like the generator's rgb_lr.png (issue 12):
 #   python -m training model=srcnn experiment=sr_default
 #   python -m evaluation report=super_resolution checkpoint=<best.ckpt|srcnn.onnx> report.natural.enabled=true
-# The generator's own range is blur [0.5, 1.2], noise [1, 4] (conf/datagen.yaml lowres); here half of the images
-# are the clean x2 area downscale and the rest draw blur sigma from [0, 1.2] and noise std from [0, 4].
+# The generator's own range is blur [0.5, 1.2], noise [1, 4] (conf/datagen.yaml lowres); here 70 % of the images
+# are the clean x2 area downscale and the rest draw blur sigma from [0, 1.2] and noise std from [0, 4]; 500
+# procedural texture images (grain, bricks, gratings, print) join the training split.
 defaults:
   - sr_cpu
   - _self_
@@ -14,6 +15,9 @@ data:
   lr_source: degrade
   blur_sigma: [0.0, 1.2]
   noise_sigma: [0.0, 4.0]
-  clean_fraction: 0.5     # measured (report.natural.enabled=true): 0.25 -> synthetic +4.58 dB, natural +0.10 dB
-                          # (generator) / -0.58 dB (clean x2, 3 of 8 worse); 0.5 -> +3.41 / +0.15 / -0.30 dB (2 of 8
-                          # worse, brick -3.98 dB: a texture the rendered scenes never show)
+  clean_fraction: 0.7     # measured (report.natural.enabled=true; synthetic = generator's LR / natural generator /
+                          # natural clean x2, dB over bicubic): 0.25 -> +4.58 / +0.10 / -0.58; 0.5 -> +3.41 / +0.15 /
+                          # -0.30; 0.5 + textures -> +3.45 / +0.29 / -0.16; 0.7 + textures (this) -> +3.47 / +0.32 /
+                          # -0.09; 0.9 + textures -> +3.21 / +0.24 / -0.14. brick (a fine grain the scenes never show)
+                          # loses 3.7-4.1 dB at every setting and keeps the clean mean below bicubic
+  texture_images: 500     # + procedural textures in the train split (datasets/sr_textures.py)
