@@ -52,8 +52,9 @@ def _renamed(attempts: list[dict]) -> str:
     """How many targets the closed jaws re-named (``Pipeline.class_from_jaw_gap``), and how many of those the
     referee's class of the lifted drug confirms."""
     renamed = [a for a in attempts if a.get("perceived_class")]
-    right = sum(1 for a in renamed if a.get("held_class") == a.get("target_class"))
-    return f"{right}/{len(renamed)}"
+    judged = [a for a in renamed if a.get("held_class")]  # a drug that slipped before the check is not judged
+    right = sum(1 for a in judged if a["held_class"] == a.get("target_class"))
+    return f"{right}/{len(judged)} (of {len(renamed)} re-named; the rest slipped before the class check)"
 
 
 def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp pick-and-place") -> str:
@@ -118,7 +119,7 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
         f"| pushes (inference.push): moved the drug / tried | {n_moved}/{n_push} |",
         f"| simulation speed (sim s / wall s, rendering and perception included) | {sim_s / max(wall_s, 1e-9):.2f} |",
         f"| loop errors (unexpected exceptions) | {sum(e.get('loop_errors', 0) for e in episodes)} |",
-        f"| targets re-named by the jaw gap (grasp.jaw_class_check): right / all | {_renamed(attempts)} |",
+        f"| targets re-named by the jaw gap (grasp.jaw_class_check): right / judged | {_renamed(attempts)} |",
         "",
     ]
     ends: dict[str, int] = {}
