@@ -54,6 +54,8 @@ def _renamed(attempts: list[dict]) -> str:
     renamed = [a for a in attempts if a.get("perceived_class")]
     judged = [a for a in renamed if a.get("held_class")]  # a drug that slipped before the check is not judged
     right = sum(1 for a in judged if a["held_class"] == a.get("target_class"))
+    if not renamed:
+        return "none re-named"
     return f"{right}/{len(judged)} (of {len(renamed)} re-named; the rest slipped before the class check)"
 
 

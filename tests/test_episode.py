@@ -63,6 +63,7 @@ def test_the_jaw_gap_renames_a_misnamed_drug_and_only_when_one_class_fits():
     slipped = {"perceived_class": "Niu", "target_class": "VE", "held_class": None}
     wrong = {"perceived_class": "Yun", "target_class": "VE", "held_class": "Ban"}
     assert _renamed([a, slipped, wrong, {"target_class": "Amo"}]).startswith("1/2 (of 3 re-named")
+    assert _renamed([{"target_class": "Amo"}]) == "none re-named"
     # the referee's class check still decides an order: a Cel is not an Amo, whatever the jaws said
     cell2 = FakeCell([("Cel", 0.05, 0.0, 0.3)], lie={1: "Amo"}, true_gaps=True)
     runner2, log2 = _runner(cell2)
