@@ -164,14 +164,27 @@ class GraspSelector:
         fpx = 0.5 * (float(K[0, 0]) + float(K[1, 1]))
         kernel = np.ones((3, 3), np.uint8)
         ring_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * self.w.ring_px + 1,) * 2)
+        pad = self.w.ring_px + 2  # the ring and the boundary reach this far past the mask
         out = []
         for i, inst in enumerate(instances, start=1):
-            m = inst.mask.astype(np.uint8)
+            # every per-instance operation runs on the mask's bounding box plus ``pad`` (the same numbers as on
+            # the whole frame: the box holds the mask, its boundary and its ring; at the frame's edge the box
+            # edge is the frame's edge)
+            rows, cols = np.flatnonzero(inst.mask.any(axis=1)), np.flatnonzero(inst.mask.any(axis=0))
+            if rows.size == 0:
+                out.append(Score(0.0, 0.0, 1.0, 0.0, -np.inf, float("nan"), None))
+                continue
+            y0, y1 = max(0, rows[0] - pad), min(h, rows[-1] + pad + 1)
+            x0, x1 = max(0, cols[0] - pad), min(w, cols[-1] + pad + 1)
+            box = (slice(y0, y1), slice(x0, x1))
+            mask = inst.mask[box]
+            m = mask.astype(np.uint8)
             if m.sum() < self.w.min_area_px:
                 out.append(Score(0.0, 0.0, 1.0, 0.0, -np.inf, float("nan"), None))
                 continue
             ys, xs = np.nonzero(m)
-            z = _median_valid(depth[ys, xs])
+            z = _median_valid(depth[box][ys, xs])
+            ys, xs = ys + y0, xs + x0
             top_height = float("nan")
             if np.isfinite(z) and T_world_cam is not None:
                 u, v = float(np.median(xs)), float(np.median(ys))
@@ -180,17 +193,18 @@ class GraspSelector:
                     (np.asarray(T_world_cam)[:3, :3] @ ray + np.asarray(T_world_cam)[:3, 3])[2]
                 )
                 top_height -= self.w.floor_z_m
-            vis, face = self._visibility(inst.mask, self.specs.get(inst.class_name), z, fpx, top_height)
+            vis, face = self._visibility(mask, self.specs.get(inst.class_name), z, fpx, top_height)
             boundary = (m - cv2.erode(m, kernel)).astype(bool)
             edge = (
-                float(np.clip(grad[boundary] / self.w.edge_ref, 0.0, 1.0).mean()) if boundary.any() else 0.0
+                float(np.clip(grad[box][boundary] / self.w.edge_ref, 0.0, 1.0).mean()) if boundary.any() else 0.0
             )
-            ring = cv2.dilate(m, ring_kernel).astype(bool) & ~inst.mask
+            ring = cv2.dilate(m, ring_kernel).astype(bool) & ~mask
             n_ring = int(ring.sum())
             overlap = 0.0
             if n_ring:
-                contact = ring & (label > 0) & (label != i)
-                dz = depth[contact]
+                lab = label[box]
+                contact = ring & (lab > 0) & (lab != i)
+                dz = depth[box][contact]
                 known = np.isfinite(dz)
                 higher = int((dz[known] < z - self.w.overlap_depth_tol_m).sum()) if np.isfinite(z) else 0
                 overlap = (higher + 0.5 * int((~known).sum())) / n_ring
