@@ -400,10 +400,7 @@ class SRDataModule(L.LightningDataModule):
         )
         for split in wanted:
             if split not in self.pairs:
-                self.pairs[split] = self.load_split(split)
-        if "train" in wanted and self.texture_images and not getattr(self, "_textures_added", False):
-            self.pairs["train"] = self.pairs["train"] + self.texture_pairs()
-            self._textures_added = True
+                self.pairs[split] = self.load_split(split) + (self.texture_pairs() if split == "train" else [])
         if "val" in self.pairs and self.max_val_images:
             self.pairs["val"] = self.pairs["val"][: int(self.max_val_images)]
 

@@ -177,13 +177,13 @@ class GraspSelector:
             y0, y1 = max(0, rows[0] - pad), min(h, rows[-1] + pad + 1)
             x0, x1 = max(0, cols[0] - pad), min(w, cols[-1] + pad + 1)
             box = (slice(y0, y1), slice(x0, x1))
-            mask = inst.mask[box]
+            mask, depth_box = inst.mask[box], depth[box]
             m = mask.astype(np.uint8)
             if m.sum() < self.w.min_area_px:
                 out.append(Score(0.0, 0.0, 1.0, 0.0, -np.inf, float("nan"), None))
                 continue
             ys, xs = np.nonzero(m)
-            z = _median_valid(depth[box][ys, xs])
+            z = _median_valid(depth_box[ys, xs])
             ys, xs = ys + y0, xs + x0
             top_height = float("nan")
             if np.isfinite(z) and T_world_cam is not None:
@@ -204,7 +204,7 @@ class GraspSelector:
             if n_ring:
                 lab = label[box]
                 contact = ring & (lab > 0) & (lab != i)
-                dz = depth[box][contact]
+                dz = depth_box[contact]
                 known = np.isfinite(dz)
                 higher = int((dz[known] < z - self.w.overlap_depth_tol_m).sum()) if np.isfinite(z) else 0
                 overlap = (higher + 0.5 * int((~known).sum())) / n_ring
