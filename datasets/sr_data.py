@@ -279,6 +279,7 @@ class SRDataModule(L.LightningDataModule):
         clean_fraction: float = 0.0,
         texture_images: int = 0,
         texture_size: int = 192,
+        texture_soft_fraction: float = 0.0,
     ):
         super().__init__()
         if source not in ("pairs", "folder"):
@@ -298,7 +299,10 @@ class SRDataModule(L.LightningDataModule):
                 f"data.texture_images={texture_images} / data.texture_size={texture_size}: the count must be >= 0 "
                 f"and the side >= 2 x data.scale"
             )
+        if not 0.0 <= float(texture_soft_fraction) <= 1.0:
+            raise ConfigError(f"data.texture_soft_fraction={texture_soft_fraction}: must be in [0, 1]")
         self.texture_images, self.texture_size = int(texture_images), int(texture_size)
+        self.texture_soft_fraction = float(texture_soft_fraction)
         if int(scale) < 2:
             raise ConfigError(f"data.scale={scale}: the upscaling factor must be an integer >= 2")
         self.root, self.source, self.scale = Path(root), source, int(scale)
@@ -333,6 +337,8 @@ class SRDataModule(L.LightningDataModule):
             detail = f"folder, degraded {self.degradation_text}"
         if self.texture_images:
             detail += f"; train + {self.texture_images} procedural textures {self.texture_size}px"
+            if self.texture_soft_fraction:
+                detail += f" ({self.texture_soft_fraction:g} softened)"
         return f"{self.root.parent.name}/{self.root.name} ({detail}; splits train/val/test {'/'.join(sizes)})"
 
     @property
@@ -373,7 +379,8 @@ class SRDataModule(L.LightningDataModule):
         """(LR, HR) of ``texture_images`` procedural textures (``datasets.sr_textures``), each degraded with this
         module's range (blur, noise, clean_fraction) from its own seed; added to the TRAIN split only."""
         pairs = []
-        for i, hr in enumerate(procedural_textures(self.texture_images, self.texture_size, self.seed)):
+        textures = procedural_textures(self.texture_images, self.texture_size, self.seed, self.texture_soft_fraction)
+        for i, hr in enumerate(textures):
             hr = crop_to_multiple(hr, self.scale)
             seed = image_seed(self.seed, f"texture_{i:05d}")
             pairs.append((degrade(hr, self.scale, self.blur_sigma, self.noise_sigma, seed, self.clean_fraction), hr))

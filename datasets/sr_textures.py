@@ -123,6 +123,27 @@ def procedural_texture(size: int, seed: int, family: str | None = None) -> np.nd
     return _colourise(np.clip(field, 0, 1), rng)
 
 
-def procedural_textures(n: int, size: int, seed: int) -> list[np.ndarray]:
-    """``n`` textures, texture ``i`` from seed (seed, i): the same list on every run and machine."""
-    return [procedural_texture(size, int(seed) * 7_919 + 104_729 + i) for i in range(int(n))]
+def soften(texture: np.ndarray, seed: int, sigma=(0.6, 1.6)) -> np.ndarray:
+    """The texture as a camera with a soft lens sees it: a Gaussian blur of sigma in ``sigma`` (HR pixels).
+
+    Rendered edges and drawn textures are crisp; a photograph's are not (scikit-image's ``brick`` has soft mortar
+    lines, and a model that has only seen crisp HR sharpens them: -3.7 dB against bicubic on the clean x2 case).
+    A softened texture is the HR target as it is, so the model also learns that a soft edge in a clean input can
+    be the truth."""
+    rng = np.random.default_rng([int(seed), 1])
+    return cv2.GaussianBlur(texture, (0, 0), float(rng.uniform(*sigma)))
+
+
+def procedural_textures(n: int, size: int, seed: int, soft_fraction: float = 0.0) -> list[np.ndarray]:
+    """``n`` textures, texture ``i`` from seed (seed, i): the same list on every run and machine.
+
+    ``soft_fraction`` of them (drawn per texture from its own seed) are softened (:func:`soften`); the others are
+    the same images as with ``soft_fraction=0``."""
+    out = []
+    for i in range(int(n)):
+        tex_seed = int(seed) * 7_919 + 104_729 + i
+        tex = procedural_texture(size, tex_seed)
+        if soft_fraction > 0 and np.random.default_rng([tex_seed, 2]).random() < soft_fraction:
+            tex = soften(tex, tex_seed)
+        out.append(tex)
+    return out

@@ -179,7 +179,9 @@ class EpisodeRunner:
         opening = robot.close_gripper()
         held = self._held_now(target.instance.group_id if target.instance is not None else None, opening)
         if held is None:
-            a.cause, a.detail = "grasp_missed", f"nothing between the fingers after closing (jaw gap {opening * 1000:.1f} mm)"
+            # the pads press into each other when they close on nothing: a fully closed gripper reads below 0
+            gap = "fully closed" if opening <= 0.0 else f"jaw gap {opening * 1000:.1f} mm"
+            a.cause, a.detail = "grasp_missed", f"nothing between the fingers after closing ({gap})"
             rec.event(a.cause)
             self._recover(rec)
             return

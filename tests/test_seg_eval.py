@@ -246,3 +246,33 @@ def test_ablation_aggregates_seeds_and_reports_the_measured_order(tmp_path):
         ("YOLOv5+BiFPNC", 0),
         ("YOLO-EASB", 1),
     ]  # plain SPPFCSPC: not a row
+
+
+def test_the_confusion_matrix_counts_mistaken_and_missed_instances():
+    """scripts/seg_confusion.py: each true instance goes to the class of the detection overlapping it most."""
+    import importlib.util
+    from types import SimpleNamespace
+
+    from inference.segmenter import Detections
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "seg_confusion.py"
+    spec = importlib.util.spec_from_file_location("seg_confusion", script)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    masks = np.zeros((3, 20, 20), bool)
+    masks[0, :5, :5] = masks[1, 10:15, 10:15] = masks[2, 15:, :3] = True
+    sample = SimpleNamespace(image=np.zeros((20, 20, 3), np.uint8), masks=masks, class_ids=np.array([0, 1, 1]))
+
+    class Seg:
+        class_names = ["A", "B"]
+
+        def __call__(self, rgb):
+            pred = np.zeros((2, 20, 20), bool)
+            pred[0, :5, :5] = True  # A, right
+            pred[1, 10:15, 10:14] = True  # the first B taken for an A (IoU 0.8)
+            return Detections(np.zeros((2, 4), np.float32), np.array([0.9, 0.3], np.float32),
+                              np.array([0, 0]), ["A", "A"], pred)  # fmt: skip
+
+    counts = mod.confusion(Seg(), [sample], conf=0.25, iou=0.5)
+    assert counts.tolist() == [[1, 0, 0], [1, 0, 1]]  # the second B: no detection on it -> missed
+    assert "| B | 1 | **0** | 1 | 0.0% |" in mod.table(counts, ["A", "B"])

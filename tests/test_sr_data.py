@@ -225,3 +225,23 @@ def test_procedural_textures_are_seeded_detailed_and_join_only_the_train_split(t
     assert "4 procedural textures 64px" in dm.data_version
     with pytest.raises(ConfigError, match="data.texture_images"):
         SRDataModule(str(tmp_path), texture_images=-1)
+
+
+def test_softened_textures_are_a_seeded_share_and_leave_the_others_unchanged(tmp_path):
+    from datasets.sr_textures import procedural_textures
+
+    crisp = procedural_textures(40, 64, seed=3)
+    soft = procedural_textures(40, 64, seed=3, soft_fraction=0.5)
+    assert all(np.array_equal(x, y) for x, y in zip(soft, procedural_textures(40, 64, seed=3, soft_fraction=0.5)))
+    changed = [not np.array_equal(c, s) for c, s in zip(crisp, soft)]
+    assert 10 <= sum(changed) <= 30  # about half, drawn per texture
+    detail = [np.abs(np.diff(t.astype(float), axis=1)).mean() for t in crisp]
+    for c, s, d in zip(crisp, soft, detail):
+        if not np.array_equal(c, s):
+            assert np.abs(np.diff(s.astype(float), axis=1)).mean() < d  # a blur: less fine detail
+    _make_scenes(tmp_path)
+    dm = SRDataModule(str(tmp_path), source="pairs", patch_size=16, texture_images=4, texture_size=64,
+                      texture_soft_fraction=0.5)
+    assert "(0.5 softened)" in dm.data_version
+    with pytest.raises(ConfigError, match="data.texture_soft_fraction"):
+        SRDataModule(str(tmp_path), texture_soft_fraction=2.0)

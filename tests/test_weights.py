@@ -96,6 +96,14 @@ def test_export_records_recipe_test_metrics_and_commit(tiny_models):
         check_model(tiny_models["srcnn"], shipped=True)
 
 
+def test_a_run_inside_the_repository_is_recorded_relative_to_it(tiny_models):
+    from training.provenance import REPO, repo_relative
+
+    assert Path(json.loads(tiny_models["srcnn"].with_suffix(".json").read_text())["run_dir"]).is_absolute()  # tmp
+    assert repo_relative(REPO / "outputs" / "seg13" / "r90c_af") == "outputs/seg13/r90c_af"
+    assert repo_relative(Path("/elsewhere/run")) == "/elsewhere/run"
+
+
 def test_shipped_card_check_after_make_weights_finalises_it(tiny_models, tmp_path):
     import shutil
 
@@ -220,7 +228,8 @@ def test_shipped_weights_load_and_match_their_cards():
     missing = [f"{n}{s}" for n in SHIPPED for s in (".onnx", ".json") if not (SHIPPED_DIR / f"{n}{s}").is_file()]
     assert not missing, f"weights/ lacks {missing}: run `make weights` and commit weights/"
     for onnx in sorted(SHIPPED_DIR.glob("*.onnx")):
-        check_model(onnx, shipped=True)
+        card = check_model(onnx, shipped=True)
+        assert not Path(card.get("run_dir", "")).is_absolute(), f"{onnx.stem}.json: run_dir must be repo-relative"
     total_mb = sum(p.stat().st_size for p in SHIPPED_DIR.iterdir() if p.is_file()) / 2**20
     assert total_mb <= 40.0, f"weights/ holds {total_mb:.1f} MB (limit 40 MB: make weights --fp16 always)"
     assert np.isfinite(total_mb)

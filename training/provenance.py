@@ -79,5 +79,13 @@ def provenance(checkpoint: str | Path) -> dict:
         metrics = read_test_metrics(run)
         if metrics:
             out["test_metrics"] = metrics
-        out["run_dir"] = str(run)
+        out["run_dir"] = repo_relative(run)
     return out
+
+
+def repo_relative(path: Path, repo: Path = REPO) -> str:
+    """``path`` relative to the repository root when it lies inside it (a card stays true in any clone)."""
+    try:
+        return Path(path).resolve().relative_to(repo.resolve()).as_posix()
+    except ValueError:
+        return str(path)

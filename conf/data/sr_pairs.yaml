@@ -17,5 +17,6 @@ clean_fraction: 0.0      # probability of the clean x k downscale (blur 0, noise
 texture_images: 0        # procedural textures (datasets/sr_textures.py: grain, bricks, gratings, print) added to
                          # the TRAIN split, degraded with the range above; 0: none
 texture_size: 192        # their HR side in pixels
+texture_soft_fraction: 0.0   # share of the textures blurred before degradation (a soft lens: the HR itself is soft)
 max_val_images: null
 seed: ${seed}
