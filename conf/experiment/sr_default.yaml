@@ -21,3 +21,6 @@ data:
                           # -0.09; 0.9 + textures -> +3.21 / +0.24 / -0.14. brick (a fine grain the scenes never show)
                           # loses 3.7-4.1 dB at every setting and keeps the clean mean below bicubic
   texture_images: 500     # + procedural textures in the train split (datasets/sr_textures.py)
+  texture_soft_fraction: 0.0   # measured: 1000 textures, half softened (data.texture_images=1000
+                          # data.texture_soft_fraction=0.5) -> +3.20 / +0.34 / -0.05 (brick -3.63, 1 of 8 photos worse):
+                          # not shipped, the clean mean stays below bicubic and the synthetic gain drops 0.27 dB
