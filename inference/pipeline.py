@@ -139,6 +139,7 @@ class Pipeline:
         self.jaw_class_check = bool(g.get("jaw_class_check", False)) and self.perception != "oracle"
         self.jaw_pad_press_m = float(g.get("jaw_pad_press_m", 0.0007))
         self.jaw_class_tolerance_m = float(g.get("jaw_class_tolerance_m", 0.0015))
+        self.jaw_class_shapes = tuple(g.get("jaw_class_shapes", ("cylinder",)))
         self.ground_truth = ground_truth
         self.faults = faults
         self.segmenter = self.detector = self.sr = None
@@ -354,12 +355,17 @@ class Pipeline:
         within ``grasp.jaw_class_tolerance_m``; otherwise, when exactly ONE other class of the same shape does,
         the target is re-named to it (the segmenter's weakest confusion, Niuhuang 25 mm seen as Vitamin E 30
         mm, is 5 mm apart at the jaws). Anything else (a neighbour between the pads, a tilted hold) leaves the
-        name as perceived. Off (``grasp.jaw_class_check``) or with oracle perception: the name stands."""
+        name as perceived. Off (``grasp.jaw_class_check``) or with oracle perception: the name stands.
+
+        Only drugs of the shapes in ``grasp.jaw_class_shapes`` (default: cylinders) are re-named. A cylinder held
+        across its axis gives its diameter whatever the grasp angle; a box gives whichever faces the pads met,
+        tilted or across a corner, and the box sizes of the catalog lie close together: over 50 learned episodes
+        with boxes included, 3 of the 4 box re-names that the referee judged were wrong (a right name changed)."""
         if not self.jaw_class_check or class_name is None or not np.isfinite(gap_m) or gap_m <= 0:
             return class_name, ""
         specs = self.selector.specs
         spec = specs.get(class_name)
-        if spec is None:
+        if spec is None or spec.shape not in self.jaw_class_shapes:
             return class_name, ""
         width = gap_m + self.jaw_pad_press_m
 

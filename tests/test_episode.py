@@ -54,6 +54,9 @@ def test_the_jaw_gap_renames_a_misnamed_drug_and_only_when_one_class_fits():
     assert pipe.class_from_jaw_gap("VE", 0.0450)[0] == "VE"  # no cylinder is 45.7 mm: leave the name
     assert pipe.class_from_jaw_gap("Amo", 0.0593)[0] == "Amo"  # 60 mm: Ban AND Hyd fit, so no re-name
     assert pipe.class_from_jaw_gap("Amo", float("nan"))[0] == "Amo"
+    assert pipe.class_from_jaw_gap("Amo", 0.0543) == ("Amo", "")  # Cel's 55 mm, but boxes are not re-named ...
+    pipe.jaw_class_shapes = ("box", "cylinder")  # ... unless grasp.jaw_class_shapes includes them
+    assert pipe.class_from_jaw_gap("Amo", 0.0543)[0] == "Cel"
     res = runner.run(0)
     a = log[0]
     assert a["success"] and a["perceived_class"] == "Amo" and a["target_class"] == "Cel" == a["held_class"]
@@ -68,6 +71,7 @@ def test_the_jaw_gap_renames_a_misnamed_drug_and_only_when_one_class_fits():
     cell2 = FakeCell([("Cel", 0.05, 0.0, 0.3)], lie={1: "Amo"}, true_gaps=True)
     runner2, log2 = _runner(cell2)
     runner2.pipe.jaw_class_check = True
+    runner2.pipe.jaw_class_shapes = ("box", "cylinder")
     res2 = runner2.run(0, order_text="Amo:1")
     assert log2[0]["cause"] == "wrong_class" and cell2.objects_in_box() == [] and res2.unfilled == {"Amo": 1}
 

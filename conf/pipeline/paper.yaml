@@ -30,6 +30,8 @@ grasp:
                               # segmenter's Niuhuang/Vitamin E confusion is 5 mm apart at the jaws); false = off
   jaw_pad_press_m: 0.0007     # gap = drug width - this (pads press in; measured on the cell's four cylinders)
   jaw_class_tolerance_m: 0.0015  # a class explains the gap when one of its sizes is this close
+  jaw_class_shapes: [cylinder]   # re-name only these shapes: a box's gap depends on the faces the pads met
+                                 # (with [box, cylinder], 3 of 4 judged box re-names were wrong in 50 episodes)
   defer_tilt_deg: 20.0        # drugs whose top tilts more (leaning on a neighbour) are tried last; 0 = off
   oracle_recheck_footprints: true  # perception=oracle: redo the labels' finger test without the target's own
                               # pixels (its side faces, seen in perspective, block even a lone drug)
