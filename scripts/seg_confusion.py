@@ -97,19 +97,23 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"{split_file} not found: --split must name a file in {root}/splits/")
     seg = Segmenter.from_card(args.model, threads=args.threads)
     ids = [s.strip() for s in split_file.read_text().splitlines() if s.strip()][: args.limit]
-    samples, bad = [], []
-    for sid in tqdm(ids, desc=f"{args.split} scenes"):
-        try:
-            samples.append(load_labelme(root / sid / f"{sid}.json", class_map=seg.class_names))
-        except (DataError, OSError) as exc:
-            bad.append(f"{sid}: {exc}")
-    counts = confusion(seg, samples, args.conf, args.iou)
-    print(f"{args.model} on {root} {args.split} ({len(samples)} scenes, conf {args.conf}, mask IoU {args.iou})\n")
+    bad = []
+
+    def samples():  # one scene in memory at a time; the bar covers loading and inference
+        for sid in tqdm(ids, desc=f"{args.split} scenes"):
+            try:
+                yield load_labelme(root / sid / f"{sid}.json", class_map=seg.class_names)
+            except (DataError, OSError) as exc:
+                bad.append(f"{sid}: {exc}")
+
+    counts = confusion(seg, samples(), args.conf, args.iou)
+    n_read = len(ids) - len(bad)
+    print(f"{args.model} on {root} {args.split} ({n_read} scenes, conf {args.conf}, mask IoU {args.iou})\n")
     print(table(counts, seg.class_names))
     if bad:
         print(f"\n{len(bad)} scenes not read:\n  " + "\n  ".join(bad))
     if args.png:
-        plot(counts, seg.class_names, args.png, f"{Path(args.model).name}: {args.split} ({len(samples)} scenes)")
+        plot(counts, seg.class_names, args.png, f"{Path(args.model).name}: {args.split} ({n_read} scenes)")
         print(f"\nwrote {args.png}")
     return 0
 
