@@ -116,20 +116,25 @@ class GraspDetector:
         return {n: o[0] for n, o in zip(self.output_names, outs)}
 
     def detect(
-        self, image: np.ndarray, depth: np.ndarray | None = None, top_k: int = 1, mask: np.ndarray | None = None
+        self, image: np.ndarray, depth: np.ndarray | None = None, top_k: int = 1, mask: np.ndarray | None = None,
+        decode_overrides: dict | None = None,
     ) -> list[Grasp2D]:
         """Grasps (best first) in the pixels of ``image`` (already size x size in the network's input form)."""
-        return [_rect_to_grasp(r) for r in self._rects(image, depth, top_k, mask)]
+        return [_rect_to_grasp(r) for r in self._rects(image, depth, top_k, mask, decode_overrides)]
 
-    def _rects(self, image, depth, top_k, mask=None) -> list[GraspRect]:
-        rects = decode(self.raw(image, depth, mask), self.kind, top_k, **self.decode_cfg)
-        thr = float(self.decode_cfg.get("threshold", 0.0))
+    def _rects(self, image, depth, top_k, mask=None, decode_overrides: dict | None = None) -> list[GraspRect]:
+        cfg = {**self.decode_cfg, **(decode_overrides or {})}
+        rects = decode(self.raw(image, depth, mask), self.kind, top_k, **cfg)
+        thr = float(cfg.get("threshold", 0.0))
         return [r for r in rects if r.score >= thr]
 
     def detect_on_target(
-        self, rgb_full: np.ndarray, mask: np.ndarray, depth: np.ndarray | None = None, top_k: int = 1
+        self, rgb_full: np.ndarray, mask: np.ndarray, depth: np.ndarray | None = None, top_k: int = 1,
+        decode_overrides: dict | None = None,
     ) -> list[Grasp2D] | NoGraspableRegion:
-        """The isolated-target form; grasps in full-frame pixels, or ``NoGraspableRegion``."""
+        """The isolated-target form; grasps in full-frame pixels, or ``NoGraspableRegion``. ``decode_overrides``:
+        decoding settings for this call over the card's (e.g. ``min_distance``, ``threshold`` for more
+        candidates)."""
         problem = target_problem(mask)
         if problem:
             return NoGraspableRegion(problem)
@@ -137,10 +142,11 @@ class GraspDetector:
             crop = isolate_target(rgb_full, mask, self.size, self.fill, depth=depth, context_px=self.context_px)
         except NoGraspableRegionError as err:
             return NoGraspableRegion(str(err))
-        rects = self._rects(crop.image, crop.depth, top_k, crop.mask)
+        rects = self._rects(crop.image, crop.depth, top_k, crop.mask, decode_overrides)
         if not rects:
+            thr = {**self.decode_cfg, **(decode_overrides or {})}.get("threshold", 0.0)
             return NoGraspableRegion(
-                f"no grasp above score {self.decode_cfg.get('threshold', 0.0)} on the target"
+                f"no grasp above score {thr} on the target"
             )
         ox, oy = crop.offset_xy
         return [_rect_to_grasp(r, -ox, -oy) for r in rects]

@@ -31,6 +31,7 @@ import numpy as np
 from datasets.errors import ConfigError
 
 from .camera import Frame
+from .grasp_check import FingerCheck, order_by_finger_clearance
 from .grasp_pose import Grasp2D, Grasp3D, GraspPoseError, footprint_world, grasp_to_world, top_tilt_deg
 from .oracle_grasps import end_cap_grasp, recheck_footprints
 from .selection import GraspSelector, Instance, Score, SelectionWeights, oracle_rank
@@ -128,6 +129,10 @@ class Pipeline:
         self.margin_m = float(g.get("margin_m", 0.01))
         self.stroke_m = float(g.get("stroke_m", 0.085))
         self.top_k = int(g.get("top_k", 3))
+        dc = dict(g.get("depth_check") or {})
+        self.finger_check = (FingerCheck(top_k=int(dc.get("top_k", 10)), min_distance=int(dc.get("min_distance", 5)),
+                                         threshold=float(dc.get("threshold", 0.05)))
+                             if dc.get("enabled", False) else None)  # fmt: skip
         self.end_cap_grasps = bool(g.get("oracle_end_caps", True))
         self.recheck_footprints = bool(g.get("oracle_recheck_footprints", True))
         self.tray_size_m = g.get("tray_size_m")  # inner floor (world frame, centred at the origin); None = no check
@@ -274,14 +279,28 @@ class Pipeline:
 
     # -- grasp --------------------------------------------------------------------------------------
     def _grasps_on(self, p: Perception, inst: Instance | None) -> list[Grasp2D]:
+        """The grasp candidates on ``inst`` (None: on the full scene), best first: the network's ``top_k``, or
+        with ``grasp.depth_check`` its wider top-k with the candidates whose finger footprints are free in the
+        depth image first (``inference.grasp_check``), at most ``top_k`` of them tried."""
+        found = self._detected(p, inst)
+        chk = self.finger_check
+        if chk is None or inst is None or not found:
+            return found
+        ordered, _ = order_by_finger_clearance(found, inst.mask, p.frame.depth_m, p.frame.K, chk)
+        return ordered[: self.top_k]
+
+    def _detected(self, p: Perception, inst: Instance | None) -> list[Grasp2D]:
         if self.perception == "oracle":
             g = _pick_oracle_grasp(inst)
             return [g] if g is not None else []
         depth = p.frame.depth_m
         if inst is None:
             return list(self.detector.detect_on_scene(p.image, depth=depth, top_k=self.top_k))
+        chk = self.finger_check
+        top_k, kw = (self.top_k, {}) if chk is None else (chk.top_k, {"decode_overrides": {
+            "min_distance": chk.min_distance, "threshold": chk.threshold}})  # fmt: skip
         if self.sr_where != "crop":
-            found = self.detector.detect_on_target(p.image, inst.mask, depth=depth, top_k=self.top_k)
+            found = self.detector.detect_on_target(p.image, inst.mask, depth=depth, top_k=top_k, **kw)
             return list(found) if found else []
         from datasets.grasp_crop import isolate_target, target_problem
 
@@ -300,7 +319,7 @@ class Pipeline:
         big[~big_kept] = fill  # SR blurs the edge of the fill: what was fill stays fill
         out = []
         ox, oy = crop.offset_xy
-        for g in self.detector.detect(big, top_k=self.top_k, mask=big_mask):
+        for g in self.detector.detect(big, top_k=top_k, mask=big_mask, **kw):
             u, v = g.center_px
             out.append(Grasp2D((u + ox * k, v + oy * k), g.angle_rad, g.width_px, g.score, g.jaw_size_px))
         return out

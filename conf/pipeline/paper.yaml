@@ -20,6 +20,11 @@ grasp:
   margin_m: 0.006             # opening = object width + margin (the labels' footprint test: 2 x 2.5 mm clearance)
   stroke_m: 0.085
   top_k: 3                    # grasp candidates tried per target
+  depth_check:                # learned perception: draw the network's top-k, try first those whose finger
+    enabled: false            # footprints are free in the depth image (inference/grasp_check.py; not in the paper)
+    top_k: 10
+    min_distance: 5
+    threshold: 0.05
   wall_clearance_m: 0.004      # open fingers stay this far inside the tray walls (a grasp nearer is not tried)
   pad_width_m: 0.02            # finger footprint (conf/robot/gripper.yaml)
   finger_thickness_m: 0.01

@@ -31,3 +31,8 @@ speed_configs:              # untrained networks timed in onnxruntime (decode in
   affga_resnet101_paper: {_target_: training.models.affga.AFFGANet, depth: 101, backbone_width: 1.0, width: 1.0}
   affga_resnet18_full_width: {_target_: training.models.affga.AFFGANet, depth: 18, backbone_width: 1.0, width: 1.0}
 speed_repeats: 5
+depth_check:                # the network's top-k re-ordered by the finger footprints on the scene's depth
+  enabled: false            # (inference.grasp_check); false: the network's top-1 alone (the paper's Table 3)
+  top_k: 10                 # candidates drawn from the confidence map ...
+  min_distance: 5           # ... peaks this far apart [px] ...
+  threshold: 0.05           # ... scoring at least this

@@ -32,11 +32,12 @@ from omegaconf import DictConfig
 from tqdm import tqdm
 
 from datasets.errors import ConfigError, DataError
-from datasets.grasp_data import grasp_label, is_positive, read_rgb
+from datasets.grasp_data import grasp_label, is_positive, read_depth_m, read_rgb
 from datasets.grasp_maps import GraspLabel
 from datasets.labelme import load_labelme
 from datasets.splits import read_split
 from evaluation.grasp_metrics import rectangle_correct
+from inference.grasp_check import FingerCheck, order_by_finger_clearance
 from inference.grasp_decode import GraspRect, draw_rects
 from inference.grasp_detector import GraspDetector
 
@@ -115,15 +116,41 @@ def rect_from_record(g: dict) -> GraspRect:
     return GraspRect(g["center_px"][0], g["center_px"][1], g["angle_rad"], w, g.get("jaw_size_px") or w / 2, g["score"])
 
 
-def score_targets(det: GraspDetector, root: Path, split: str, limit: int | None, desc: str = "targets") -> list[dict]:
-    """One record per target: category, top-1 grasp (or the no-graspable-region reason), rectangle verdict."""
+def score_targets(
+    det: GraspDetector, root: Path, split: str, limit: int | None, desc: str = "targets",
+    check: FingerCheck | None = None,
+) -> list[dict]:  # fmt: skip
+    """One record per target: category, chosen grasp (or the no-graspable-region reason), rectangle verdict.
+
+    ``check``: the network's top-k (``check.top_k``, ``min_distance``, ``threshold``) re-ordered by the finger
+    footprints on the scene's depth (``inference.grasp_check``); the record then also holds the network's own
+    top-1 verdict (``net_top1_rect_correct``, under the card's decoding threshold). None: the network's top-1."""
     out = []
     n_scenes = len(read_split(root, split)[: limit or None])
+    card_thr = float(det.decode_cfg.get("threshold", 0.0))
     for st in tqdm(iter_scenes(root, split, limit), total=n_scenes, desc=desc, unit="scene", disable=None):
+        if check is not None:
+            K = np.asarray(json.loads((st.scene_dir / "meta.json").read_text())["camera"]["K"], float)
+            depth = read_depth_m(st.scene_dir / "depth.png", st.rgb.shape[:2])
         for t in st.targets:
-            res = det.detect_on_target(st.rgb, t.mask)
             rec = {"scene_dir": str(t.scene_dir), "group_id": t.group_id, "class": t.cls,
                    "category": "positive" if t.positives else "no_positive", "n_positives": len(t.positives)}  # fmt: skip
+            if check is None:
+                res = det.detect_on_target(st.rgb, t.mask)
+            else:
+                res = det.detect_on_target(st.rgb, t.mask, top_k=check.top_k, decode_overrides={
+                    "min_distance": check.min_distance, "threshold": check.threshold})  # fmt: skip
+                if res:
+                    top1 = res[0]
+                    ordered, why = order_by_finger_clearance(list(res), t.mask, depth, K, check)
+                    rec["depth_check"] = {"n_candidates": len(res), "n_free": sum(not w for w in why),
+                                          "pick_rank": list(res).index(ordered[0]), "pick_block": why[0]}  # fmt: skip
+                    if t.positives:
+                        rec["net_top1_rect_correct"] = bool(
+                            top1.score >= card_thr and rectangle_correct(as_rect(top1), t.positives))
+                    res = ordered
+                elif t.positives:
+                    rec["net_top1_rect_correct"] = False
             if not res:
                 rec |= {"grasp": None, "reason": res.reason, "rect_correct": False if t.positives else None}
             else:
@@ -290,9 +317,21 @@ def run(cfg: DictConfig) -> Path:
     result: dict = {"data_root": str(root), "split": rc.split}
     if cfg.checkpoint:
         det = load_detector(cfg.checkpoint, out, "main", int(rc.threads))
-        records = score_targets(det, root, rc.split, rc.limit_scenes, "rect metric")
+        dc = rc.get("depth_check") or {}
+        check = (FingerCheck(top_k=int(dc.get("top_k", 10)), min_distance=int(dc.get("min_distance", 5)),
+                             threshold=float(dc.get("threshold", 0.05))) if dc.get("enabled") else None)  # fmt: skip
+        records = score_targets(det, root, rc.split, rc.limit_scenes, "rect metric", check)
         main = {"checkpoint": str(cfg.checkpoint), "card": {k: det.card.get(k) for k in ("net", "loss", "data_version",
                 "metrics", "parameters", "input")}, "rect_acc": rect_accuracy(records)}  # fmt: skip
+        if check is not None:
+            pos = [r for r in records if r["category"] == "positive"]
+            main["depth_check"] = {"top_k": check.top_k, "min_distance": check.min_distance,
+                                   "threshold": check.threshold,
+                                   "rect_acc_net_top1": sum(r["net_top1_rect_correct"] for r in pos) / max(len(pos), 1),
+                                   "picked_below_top1": sum(r.get("depth_check", {}).get("pick_rank", 0) > 0
+                                                            for r in records),
+                                   "all_blocked": sum(r.get("depth_check", {}).get("n_free", 1) == 0
+                                                      for r in records)}  # fmt: skip
         main["n_positive"] = sum(r["category"] == "positive" for r in records)
         main["n_no_positive"] = sum(r["category"] == "no_positive" for r in records)
         main["no_positive_proposed"] = sum(r["category"] == "no_positive" and r["grasp"] is not None for r in records)
@@ -307,7 +346,8 @@ def run(cfg: DictConfig) -> Path:
                 wrong[r["wrong_kind"]] = wrong.get(r["wrong_kind"], 0) + 1
         main["wrong_top1"] = dict(sorted(wrong.items(), key=lambda kv: -kv[1]))
         main["speed"] = time_detector(det, root, rc.split, int(rc.timing_targets))
-        print(f"rect acc {main['rect_acc']:.4f} on {main['n_positive']} targets; {main['speed']['fps_full']:.1f} fps")
+        print(f"rect acc {main['rect_acc']:.4f} on {main['n_positive']} targets; {main['speed']['fps_full']:.1f} fps"
+              + (f"; network top-1 alone {main['depth_check']['rect_acc_net_top1']:.4f}" if check else ""))
         if rc.physical.enabled:
             cats = ("positive", "no_positive") if rc.physical.no_positive else ("positive",)
             main["physical"] = physical(records, rc.physical.max_targets, int(rc.physical.workers), int(cfg.seed), cats)

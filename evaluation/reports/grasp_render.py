@@ -29,11 +29,19 @@ def render_main(m: dict) -> list[str]:
          f"fill {m['card'].get('input', {}).get('fill')}", f"- parameters: {m['card'].get('parameters')}", ""]  # fmt: skip
     sp = m["speed"]
     L += ["## Measured against the targets", "", "| what | measured | target | |", "| --- | --- | --- | --- |"]
-    L.append(f"| rectangle metric, top-1, {m['n_positive']} test targets with a positive grasp | "
+    dc = m.get("depth_check")
+    if dc:
+        net = dc["rect_acc_net_top1"]
+        L.append(f"| rectangle metric, the network's top-1 alone (the paper's measure), {m['n_positive']} test targets "
+                 f"with a positive grasp | {_pct(net)} % | >= 97 % | {_verdict(net >= TARGET_ACC)} |")  # fmt: skip
+    which = (f"top-{dc['top_k']} re-ordered by the depth check (`report.depth_check`; {dc['picked_below_top1']} "
+             f"picks below the network's top-1, {dc['all_blocked']} targets with every candidate blocked)"
+             if dc else "top-1")  # fmt: skip
+    L.append(f"| rectangle metric, {which}, {m['n_positive']} test targets with a positive grasp | "
              f"{_pct(m['rect_acc'])} % | >= 97 % | {_verdict(m['rect_acc'] >= TARGET_ACC)} |")  # fmt: skip
     phys = m.get("physical", {}).get("positive")
     if phys:
-        L.append(f"| physical success of the top-1 grasp, {phys['n']} targets | {_pct(phys['success_rate'])} % | "
+        L.append(f"| physical success of the {'depth-checked pick' if dc else 'top-1 grasp'}, {phys['n']} targets | {_pct(phys['success_rate'])} % | "
                  f">= 95 % | {_verdict(phys['success_rate'] >= TARGET_PHYS)} |")  # fmt: skip
     L.append(f"| fps, onnxruntime {sp['threads']} threads, crop + network + decode, 320x320 | {sp['fps_full']:.1f} "
              f"({sp['ms_full']:.1f} ms; network alone {sp['ms_network']:.1f} ms) | >= 20 | "

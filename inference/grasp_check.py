@@ -1,0 +1,123 @@
+"""The depth check of grasp candidates: which of the grasp network's top-k candidates the fingers can reach.
+
+The paper's isolated-target crop deletes the neighbours, so the grasp network cannot see whether a finger
+would land on one: of the shipped net's wrong top-1 grasps on the test split, most were right in place and
+angle but ruled out by the labels' finger-footprint test (``report=grasp``, "wrong top-1 grasps"). The depth
+camera sees the neighbours. This module runs that same test on the captured depth and lets the first
+candidate that passes it go first (``order_by_finger_clearance``); the network's score order is kept among
+the free ones, and a target whose candidates are all blocked keeps the network's order.
+
+The test (``finger_block``), the one ``sim_datagen.grasps.image_grasps`` labels ``collision_free`` with, on
+what the camera gives:
+
+- the jaws sit on the middle of the target mask's chord along the closing line (the network's width is a
+  few pixels off; the chord is the object's extent as seen);
+- each finger footprint (``finger_thickness_m`` along the closing line x ``jaw_size_m`` across it) lies
+  ``finger_clearance_m`` beyond the chord's end;
+- the grasp depth z is the robust depth at the grasp centre over the target mask;
+- blocked when any valid depth pixel in a footprint, the target's own pixels left out (its side faces seen in
+  perspective), is nearer than the finger tips, ``insertion_m - depth_tolerance_m`` below z. Any pixel, as the
+  labels count it: a percentile lets a neighbour's edge one pixel into the footprint through, and the labels
+  call that blocked.
+
+Not a paper contribution: the paper's Table 3 measures the network alone (``report=grasp`` keeps that row;
+``report.depth_check.enabled=true`` adds this one beside it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .grasp_pose import Grasp2D, GraspPoseError, robust_depth
+
+
+@dataclass
+class FingerCheck:
+    """The finger footprint of the labels (``conf/datagen.yaml`` ``grasps``) and how many candidates to draw."""
+
+    finger_clearance_m: float = 0.0025  # gap between each open finger and the object
+    finger_thickness_m: float = 0.01  # footprint along the closing line
+    jaw_size_m: float = 0.02  # footprint across it
+    insertion_m: float = 0.015  # finger tips this far below the grasp depth
+    depth_tolerance_m: float = 0.003
+    depth_radius_px: float = 6.0  # robust grasp depth: median of the mask's depth within this radius
+    chord_gap_px: int = 3  # the chord ends after this many pixels off the mask
+    # the candidates drawn from the network's confidence map (decoding overrides for the top-k)
+    top_k: int = 10
+    min_distance: int = 5
+    threshold: float = 0.05
+
+
+def chord_px(mask: np.ndarray, c_px, d, max_px: float = 200.0, gap_px: int = 3) -> tuple[float, float]:
+    """(back, forward): how far [px] the mask reaches from ``c_px`` along -d and +d (gaps up to ``gap_px``
+    bridged)."""
+    h, w = mask.shape
+    ends = []
+    for s in (-1.0, 1.0):
+        last, t = 0.0, 0.0
+        while t < max_px:
+            x, y = int(round(c_px[0] + s * d[0] * t)), int(round(c_px[1] + s * d[1] * t))
+            if not (0 <= x < w and 0 <= y < h):
+                break
+            if mask[y, x]:
+                last = t
+            elif t - last > gap_px:
+                break
+            t += 1.0
+        ends.append(last)
+    return ends[0], ends[1]
+
+
+def _footprint(c, d, along: float, across: float, shape) -> np.ndarray:
+    n = np.array([-d[1], d[0]])
+    pts = [c + s1 * d * along / 2 + s2 * n * across / 2 for s1, s2 in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    out = np.zeros(shape, np.uint8)
+    cv2.fillConvexPoly(out, np.round(np.array(pts)).astype(np.int32), 1)
+    return out.astype(bool)
+
+
+def finger_block(
+    g: Grasp2D, mask: np.ndarray, depth_m: np.ndarray, K, check: FingerCheck | None = None
+) -> str:
+    """Why a finger of pixel grasp ``g`` on the target ``mask`` would hit something the camera sees ("" when
+    both footprints are free). ``depth_m``: (H, W) metres, NaN or 0 = no reading (skipped)."""
+    check = check or FingerCheck()
+    u, v = (float(x) for x in g.center_px)
+    h, w = mask.shape
+    if not (0 <= u < w and 0 <= v < h) or not all(map(math.isfinite, (g.angle_rad, g.width_px))):
+        return f"grasp centre ({u:.0f}, {v:.0f}) is off the {w}x{h} image"
+    try:
+        z = robust_depth(depth_m, u, v, mask, check.depth_radius_px)
+    except GraspPoseError as err:
+        return str(err)
+    fx = float(np.asarray(K)[0, 0])
+    d = np.array([math.cos(g.angle_rad), math.sin(g.angle_rad)])
+    back, fwd = chord_px(mask, (u, v), d, max_px=2 * g.width_px + 10, gap_px=check.chord_gap_px)
+    centre = np.array([u, v]) + d * (fwd - back) / 2
+    half = (back + fwd) / 2 + (check.finger_clearance_m + check.finger_thickness_m / 2) * fx / z
+    tip = z + check.insertion_m - check.depth_tolerance_m
+    thick, across = max(2.0, check.finger_thickness_m * fx / z), check.jaw_size_m * fx / z
+    for side, s in (("one", -1.0), ("the other", 1.0)):
+        p = centre + s * d * half
+        if not (0 <= p[0] < w and 0 <= p[1] < h):
+            return f"{side} finger would be off the image at ({p[0]:.0f}, {p[1]:.0f})"
+        seen = depth_m[_footprint(p, d, thick, across, mask.shape) & ~mask]
+        seen = seen[np.isfinite(seen) & (seen > 0)]
+        if seen.size and float(seen.min()) < tip:
+            return (f"{side} finger's footprint at ({p[0]:.0f}, {p[1]:.0f}) sees something "
+                    f"{1000 * (z - float(seen.min())):.0f} mm above the grasp point, above the finger tips")  # fmt: skip
+    return ""
+
+
+def order_by_finger_clearance(
+    grasps: list[Grasp2D], mask: np.ndarray, depth_m: np.ndarray, K, check: FingerCheck | None = None
+) -> tuple[list[Grasp2D], list[str]]:
+    """(grasps, reasons): the candidates with both finger footprints free first, then the blocked ones, each
+    group in the input (network score) order; ``reasons[i]`` is ``finger_block`` of the i-th returned grasp."""
+    why = [finger_block(g, mask, depth_m, K, check) for g in grasps]
+    order = [i for i, r in enumerate(why) if not r] + [i for i, r in enumerate(why) if r]
+    return [grasps[i] for i in order], [why[i] for i in order]

@@ -1,0 +1,160 @@
+"""The depth check of grasp candidates (inference.grasp_check) on hand-made depth, and its use in report=grasp."""
+
+import math
+
+import numpy as np
+import pytest
+
+from inference.grasp_check import FingerCheck, chord_px, finger_block, order_by_finger_clearance
+from inference.grasp_pose import Grasp2D
+
+K = np.array([[615.0, 0, 100], [0, 615.0, 100], [0, 0, 1]])  # ~1 px per mm at 0.62 m
+
+
+def scene(neighbour_depth: float | None):
+    """A 40 x 120 px box (top at 0.62 m) on a floor at 0.65 m; a neighbour block just right of its upper
+    half, 2 px past the box edge (inside the finger footprint) at ``neighbour_depth``."""
+    depth = np.full((200, 200), 0.65, np.float32)
+    mask = np.zeros((200, 200), bool)
+    mask[40:160, 80:120] = True
+    depth[mask] = 0.62
+    if neighbour_depth is not None:
+        depth[40:90, 122:140] = neighbour_depth
+    return mask, depth
+
+
+def grasp(v: float, u: float = 100.0, width: float = 36.0) -> Grasp2D:
+    return Grasp2D((u, v), 0.0, width, 0.5, 20.0)  # closing along x, across the box
+
+
+def test_chord_runs_to_the_mask_edges_both_ways():
+    mask, _ = scene(None)
+    assert chord_px(mask, (95, 100), np.array([1.0, 0.0])) == (15.0, 24.0)  # x 80 .. 119
+
+
+def test_a_neighbour_above_the_finger_tips_blocks_and_one_below_them_does_not():
+    mask, depth = scene(0.60)  # 20 mm above the box top: above the tips (12 mm below the top)
+    why = finger_block(grasp(60), mask, depth, K)
+    assert "the other finger" in why and "20 mm above the grasp point" in why
+    assert finger_block(grasp(130), mask, depth, K) == ""  # the lower half: nothing beside it
+    low, low_depth = scene(0.635)  # 15 mm below the box top: under the finger tips
+    assert finger_block(grasp(60), low, low_depth, K) == ""
+
+
+def test_one_pixel_of_a_neighbour_in_a_footprint_blocks_but_no_reading_does_not():
+    mask, depth = scene(None)
+    depth[60, 128] = 0.60  # one pixel, as the labels count it
+    assert finger_block(grasp(60), mask, depth, K) != ""
+    depth[55:66, 122:140] = np.nan  # the camera saw nothing there: no evidence of an obstacle
+    assert finger_block(grasp(60), mask, depth, K) == ""
+
+
+def test_the_jaws_sit_on_the_mask_chord_not_on_the_networks_width():
+    """A grasp centred 10 px off the box's middle, with a narrow predicted width: the footprints still land
+    beside the box (on the neighbour), as the labels' analytic grasp puts them."""
+    mask, depth = scene(0.60)
+    assert finger_block(grasp(60, u=90, width=20), mask, depth, K) != ""
+
+
+def test_own_pixels_and_off_image_or_off_mask_candidates():
+    mask, depth = scene(None)
+    tab, tall = mask.copy(), depth.copy()
+    tab[104:110, 120:132] = True  # a raised tab of the target itself beside the chord, under a footprint
+    tall[104:110, 120:132] = 0.58
+    assert finger_block(grasp(100), tab, tall, K) == ""  # its own pixels are no obstacle
+    assert finger_block(grasp(100), mask, tall, K) != ""  # the same heights as a neighbour's block
+    assert "off the 200x200 image" in finger_block(grasp(100, u=250), mask, depth, K)
+    assert "not on the target mask" in finger_block(Grasp2D((20.0, 20.0), 0.0, 30, 0.5, 20), mask, depth, K)
+    edge = np.zeros_like(mask)
+    edge[40:160, 0:30] = True
+    d2 = np.where(edge, 0.62, 0.65).astype(np.float32)
+    assert "off the image" in finger_block(grasp(100, u=10, width=30), edge, d2, K)
+
+
+def test_free_candidates_go_first_in_score_order_and_all_blocked_keeps_the_order():
+    mask, depth = scene(0.60)
+    cands = [grasp(50), grasp(70), grasp(120), grasp(140)]
+    ordered, why = order_by_finger_clearance(cands, mask, depth, K)
+    assert [g.center_px[1] for g in ordered] == [120, 140, 50, 70]
+    assert why[:2] == ["", ""] and all(why[2:])
+    blocked = [grasp(50), grasp(70)]
+    assert order_by_finger_clearance(blocked, mask, depth, K)[0] == blocked
+
+
+class FakeDetector:
+    """detect_on_target stands in for the network: two candidates on each target, the first ``first``."""
+
+    decode_cfg = {"threshold": 0.1}
+
+    def __init__(self):
+        self.calls = []
+
+    def detect_on_target(self, rgb, mask, top_k=1, decode_overrides=None):
+        self.calls.append((top_k, decode_overrides))
+        ys, xs = np.nonzero(mask)
+        c = (float(xs.mean()), float(ys.mean()))
+        return [Grasp2D((c[0] + 30, c[1]), 0.3, 20.0, 0.9, 8.0), Grasp2D(c, 0.0, 20.0, 0.5, 8.0)]
+
+
+def test_report_records_the_checked_pick_and_the_networks_own_top1(tmp_path):
+    import json
+
+    from datasets.grasp_data import read_depth_m
+    from evaluation.reports.grasp import iter_scenes, score_targets
+    from tests.grasp_scenes import make_grasp_scenes
+
+    root = make_grasp_scenes(tmp_path / "set", n=3)
+    det = FakeDetector()
+    check = FingerCheck(top_k=7, min_distance=4, threshold=0.05)
+    recs = score_targets(det, root, "train", None, check=check)
+    assert det.calls and all(c == (7, {"min_distance": 4, "threshold": 0.05}) for c in det.calls)
+    by_target = {(st.scene_dir.name, t.group_id): (st, t) for st in iter_scenes(root, "train") for t in st.targets}
+    for r in recs:
+        st, t = by_target[(r["scene_dir"].split("/")[-1], r["group_id"])]
+        K_s = np.asarray(json.loads((st.scene_dir / "meta.json").read_text())["camera"]["K"])
+        depth = read_depth_m(st.scene_dir / "depth.png", st.rgb.shape[:2])
+        ordered, _ = order_by_finger_clearance(det.detect_on_target(st.rgb, t.mask), t.mask, depth, K_s, check)
+        assert r["grasp"]["center_px"] == list(ordered[0].center_px)
+        assert r["depth_check"]["n_candidates"] == 2
+        assert ("net_top1_rect_correct" in r) == bool(t.positives)
+    plain = score_targets(FakeDetector(), root, "train", None)
+    assert all("depth_check" not in r for r in plain)
+
+
+@pytest.mark.parametrize("angle", [0.0, math.pi / 2])
+def test_the_check_turns_with_the_closing_line(angle):
+    """The same scene and grasp turned by 90 deg (image transposed): the same verdicts."""
+    mask, depth = scene(0.60)
+    if angle:
+        mask, depth = mask.T.copy(), depth.T.copy()
+    g = grasp(60)
+    g = Grasp2D(g.center_px[::-1], angle, g.width_px, g.score, g.jaw_size_px) if angle else g
+    assert finger_block(g, mask, depth, K) != ""
+
+
+def test_the_pipeline_tries_free_candidates_first_and_draws_the_wider_top_k():
+    """pipeline.grasp.depth_check: the detector is asked for the check's top-k, the free candidates come first,
+    and at most grasp.top_k are tried; off, the network's order and top_k stand."""
+    from types import SimpleNamespace
+
+    from inference.pipeline import Pipeline
+
+    mask, depth = scene(0.60)
+
+    class Det:
+        def detect_on_target(self, image, m, depth=None, top_k=1, decode_overrides=None):
+            self.asked = (top_k, decode_overrides)
+            return [grasp(50), grasp(70), grasp(120), grasp(140)][:top_k]
+
+    p = SimpleNamespace(frame=SimpleNamespace(depth_m=depth, K=K), image=np.zeros((200, 200, 3), np.uint8))
+    inst = SimpleNamespace(mask=mask)
+    on = SimpleNamespace(perception="learned", top_k=3, sr_where="off", detector=Det(),
+                         finger_check=FingerCheck(top_k=10, min_distance=5, threshold=0.05))  # fmt: skip
+    on._detected = lambda p_, i_: Pipeline._detected(on, p_, i_)
+    got = Pipeline._grasps_on(on, p, inst)
+    assert on.detector.asked == (10, {"min_distance": 5, "threshold": 0.05})
+    assert [g.center_px[1] for g in got] == [120, 140, 50]
+    off = SimpleNamespace(perception="learned", top_k=3, sr_where="off", detector=Det(), finger_check=None)
+    off._detected = lambda p_, i_: Pipeline._detected(off, p_, i_)
+    assert [g.center_px[1] for g in Pipeline._grasps_on(off, p, inst)] == [50, 70, 120]
+    assert off.detector.asked == (3, None)
