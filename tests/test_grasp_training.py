@@ -138,3 +138,20 @@ def test_card_that_does_not_match_the_onnx_is_a_clear_error(exported, tmp_path):
         GraspDetector.from_card(bad)
     with pytest.raises(GraspCardError, match="no such model card"):
         GraspDetector.from_card(tmp_path / "missing.json")
+
+
+def test_the_lr_schedule_follows_a_step_budget():
+    """A run budgeted by trainer.max_steps (the Table 3 study) halves its lr at those fractions of the steps,
+    not of max_epochs (which a step budget never reaches)."""
+    from types import SimpleNamespace
+
+    from training.grasp import GraspModule
+
+    def trainer(step, max_steps):
+        loop = SimpleNamespace(epoch_loop=SimpleNamespace(batch_progress=SimpleNamespace(
+            current=SimpleNamespace(ready=step))))  # fmt: skip
+        return SimpleNamespace(current_epoch=0, fit_loop=loop, num_training_batches=1000, max_epochs=500,
+                               callbacks=[], max_steps=max_steps, global_step=step)  # fmt: skip
+
+    assert GraspModule.progress(SimpleNamespace(trainer=trainer(450, 1800))) == 0.25
+    assert GraspModule.progress(SimpleNamespace(trainer=trainer(450, -1))) == 450 / 1000 / 500  # epochs only

@@ -80,11 +80,14 @@ class GraspModule(ExportableModule):
 
     # ---------------------------------------------------------------------------------------- optimisation
     def progress(self) -> float:
-        """Fraction of the run done: epochs / max_epochs, or the time budget spent if further along."""
+        """Fraction of the run done: epochs / max_epochs, or the steps (``trainer.max_steps``) or the time budget
+        spent if further along."""
         t = self.trainer
         p = (t.current_epoch + t.fit_loop.epoch_loop.batch_progress.current.ready / max(t.num_training_batches, 1)) / max(
             int(t.max_epochs or 1), 1
         )
+        if t.max_steps and t.max_steps > 0:
+            p = max(p, t.global_step / t.max_steps)
         timer = next((c for c in t.callbacks if isinstance(c, Timer)), None)
         if timer is not None and timer._duration:
             p = max(p, timer.time_elapsed("train") / timer._duration)

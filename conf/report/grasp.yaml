@@ -17,15 +17,17 @@ study:                      # Table 3 rows; runs cached under <report_dir>/runs/
   enabled: false
   models: [iaffga, affga, grconvnet]
   seeds: [0, 1]
-  # one budget for every row: a fixed number of optimizer steps (the same samples seen), not wall clock, so
-  # a slower network or a busier machine does not get fewer updates. 150 steps x batch 8 = 1200 crops drawn from
-  # the first 400 training scenes: what 2 cores shared by six jobs allowed beside the main 70-min run (README);
-  # validated once, at the end, on 50 val scenes.
-  budget: [experiment=grasp_cpu, trainer.max_time=null, ++trainer.max_steps=150, trainer.val_check_interval=150,
-           "data.limit_scenes={train: 400, val: 50, test: 100}"]
-  limit_scenes: 100         # test scenes scored per run (first 100 of the split)
+  # one budget for every row: a fixed number of optimizer steps (the same samples seen), not wall clock, so a
+  # slower network or a busier machine does not get fewer updates; the lr halvings fall at the same fractions
+  # of it as in the recipe. 1800 steps x batch 8 = 14,400 crops (1.8 epochs of the 8141): the shipped 70-min
+  # recipe run's validation curve had flattened by then (0.901 at step 1200, 0.910 at 1800, best 0.917 at
+  # 5100). About 25 min a run at 2 threads on a quiet machine; validated every 300 steps on 100 val scenes.
+  # (The first study here ran 150 steps: a learning-speed measure, README.)
+  budget: [experiment=grasp_cpu, trainer.max_time=null, ++trainer.max_steps=1800, trainer.val_check_interval=300,
+           "data.limit_scenes={train: null, val: 100, test: 100}"]
+  limit_scenes: null        # test scenes scored per run (null: the whole split, as the main model)
   timing_targets: 20
-  physical_targets: 50      # seeded subset of the positive test targets trialled per run (0 = none)
+  physical_targets: 100     # seeded subset of the positive test targets trialled per run (0 = none)
 speed_configs:              # untrained networks timed in onnxruntime (decode included)
   affga_resnet18_cpu_default: {_target_: training.models.affga.AFFGANet, depth: 18, backbone_width: 0.25, width: 0.125}
   affga_resnet101_paper: {_target_: training.models.affga.AFFGANet, depth: 101, backbone_width: 1.0, width: 1.0}

@@ -47,8 +47,9 @@ def render_main(m: dict) -> list[str]:
              f"({sp['ms_full']:.1f} ms; network alone {sp['ms_network']:.1f} ms) | >= 20 | "
              f"{_verdict(sp['fps_full'] >= TARGET_FPS)} |")  # fmt: skip
     if m.get("wrong_top1"):
-        L += ["", "Wrong top-1 grasps on targets with a positive, by the labelled grasp they match (a grasp the "
-              "generator labelled but ruled out):", "", "| wrong top-1 grasp | targets |", "| --- | ---: |"]
+        what = "depth-checked pick" if dc else "top-1 grasp"
+        L += ["", f"Wrong {what}s on targets with a positive, by the labelled grasp they match (a grasp the "
+              "generator labelled but ruled out):", "", f"| wrong {what} | targets |", "| --- | ---: |"]
         L += [f"| {k} | {v} |" for k, v in m["wrong_top1"].items()]
     if m.get("positive_no_grasp"):
         L += ["", f"Targets with a positive grasp that got no grasp (counted wrong): {m['positive_no_grasp']}"]
