@@ -116,7 +116,10 @@ def test_report_records_the_checked_pick_and_the_networks_own_top1(tmp_path):
         ordered, _ = order_by_finger_clearance(det.detect_on_target(st.rgb, t.mask), t.mask, depth, K_s, check)
         assert r["grasp"]["center_px"] == list(ordered[0].center_px)
         assert r["depth_check"]["n_candidates"] == 2
-        assert ("net_top1_rect_correct" in r) == bool(t.positives)
+        assert ("net_top1_rect_correct" in r) == ("any_candidate_rect_correct" in r) == bool(t.positives)
+        if t.positives:
+            assert r["any_candidate_rect_correct"] >= r["net_top1_rect_correct"]
+            assert r["any_candidate_rect_correct"] >= r["rect_correct"]
     plain = score_targets(FakeDetector(), root, "train", None)
     assert all("depth_check" not in r for r in plain)
 

@@ -148,9 +148,10 @@ def score_targets(
                     if t.positives:
                         rec["net_top1_rect_correct"] = bool(
                             top1.score >= card_thr and rectangle_correct(as_rect(top1), t.positives))
+                        rec["any_candidate_rect_correct"] = any(rectangle_correct(as_rect(g), t.positives) for g in res)
                     res = ordered
                 elif t.positives:
-                    rec["net_top1_rect_correct"] = False
+                    rec["net_top1_rect_correct"] = rec["any_candidate_rect_correct"] = False
             if not res:
                 rec |= {"grasp": None, "reason": res.reason, "rect_correct": False if t.positives else None}
             else:
@@ -328,6 +329,8 @@ def run(cfg: DictConfig) -> Path:
             main["depth_check"] = {"top_k": check.top_k, "min_distance": check.min_distance,
                                    "threshold": check.threshold,
                                    "rect_acc_net_top1": sum(r["net_top1_rect_correct"] for r in pos) / max(len(pos), 1),
+                                   "rect_acc_best_candidate": sum(r["any_candidate_rect_correct"] for r in pos)
+                                   / max(len(pos), 1),
                                    "picked_below_top1": sum(r.get("depth_check", {}).get("pick_rank", 0) > 0
                                                             for r in records),
                                    "all_blocked": sum(r.get("depth_check", {}).get("n_free", 1) == 0
