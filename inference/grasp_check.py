@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 
 from .grasp_pose import Grasp2D, GraspPoseError, robust_depth
+from .oracle_grasps import _rect
 
 
 @dataclass
@@ -50,6 +51,21 @@ class FingerCheck:
     top_k: int = 10
     min_distance: int = 5
     threshold: float = 0.05
+
+    @classmethod
+    def from_config(cls, cfg) -> FingerCheck | None:
+        """A ``depth_check`` config block (``enabled``, ``top_k``, ``min_distance``, ``threshold``) -> the check,
+        or None when it is off."""
+        cfg = dict(cfg or {})
+        if not cfg.get("enabled", False):
+            return None
+        return cls(top_k=int(cfg.get("top_k", 10)), min_distance=int(cfg.get("min_distance", 5)),
+                   threshold=float(cfg.get("threshold", 0.05)))  # fmt: skip
+
+    @property
+    def decode_overrides(self) -> dict:
+        """The detector's decoding settings that draw the wider top-k."""
+        return {"min_distance": self.min_distance, "threshold": self.threshold}
 
 
 def chord_px(mask: np.ndarray, c_px, d, max_px: float = 200.0, gap_px: int = 3) -> tuple[float, float]:
@@ -73,10 +89,8 @@ def chord_px(mask: np.ndarray, c_px, d, max_px: float = 200.0, gap_px: int = 3) 
 
 
 def _footprint(c, d, along: float, across: float, shape) -> np.ndarray:
-    n = np.array([-d[1], d[0]])
-    pts = [c + s1 * d * along / 2 + s2 * n * across / 2 for s1, s2 in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
     out = np.zeros(shape, np.uint8)
-    cv2.fillConvexPoly(out, np.round(np.array(pts)).astype(np.int32), 1)
+    cv2.fillConvexPoly(out, _rect(c, d, along, across), 1)
     return out.astype(bool)
 
 

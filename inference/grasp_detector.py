@@ -122,10 +122,13 @@ class GraspDetector:
         """Grasps (best first) in the pixels of ``image`` (already size x size in the network's input form)."""
         return [_rect_to_grasp(r) for r in self._rects(image, depth, top_k, mask, decode_overrides)]
 
+    def _threshold(self, decode_overrides: dict | None = None) -> float:
+        return float({**self.decode_cfg, **(decode_overrides or {})}.get("threshold", 0.0))
+
     def _rects(self, image, depth, top_k, mask=None, decode_overrides: dict | None = None) -> list[GraspRect]:
         cfg = {**self.decode_cfg, **(decode_overrides or {})}
         rects = decode(self.raw(image, depth, mask), self.kind, top_k, **cfg)
-        thr = float(cfg.get("threshold", 0.0))
+        thr = self._threshold(decode_overrides)
         return [r for r in rects if r.score >= thr]
 
     def detect_on_target(
@@ -144,10 +147,7 @@ class GraspDetector:
             return NoGraspableRegion(str(err))
         rects = self._rects(crop.image, crop.depth, top_k, crop.mask, decode_overrides)
         if not rects:
-            thr = {**self.decode_cfg, **(decode_overrides or {})}.get("threshold", 0.0)
-            return NoGraspableRegion(
-                f"no grasp above score {thr} on the target"
-            )
+            return NoGraspableRegion(f"no grasp above score {self._threshold(decode_overrides)} on the target")
         ox, oy = crop.offset_xy
         return [_rect_to_grasp(r, -ox, -oy) for r in rects]
 

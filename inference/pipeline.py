@@ -129,10 +129,7 @@ class Pipeline:
         self.margin_m = float(g.get("margin_m", 0.01))
         self.stroke_m = float(g.get("stroke_m", 0.085))
         self.top_k = int(g.get("top_k", 3))
-        dc = dict(g.get("depth_check") or {})
-        self.finger_check = (FingerCheck(top_k=int(dc.get("top_k", 10)), min_distance=int(dc.get("min_distance", 5)),
-                                         threshold=float(dc.get("threshold", 0.05)))
-                             if dc.get("enabled", False) else None)  # fmt: skip
+        self.finger_check = FingerCheck.from_config(g.get("depth_check"))
         self.end_cap_grasps = bool(g.get("oracle_end_caps", True))
         self.recheck_footprints = bool(g.get("oracle_recheck_footprints", True))
         self.tray_size_m = g.get("tray_size_m")  # inner floor (world frame, centred at the origin); None = no check
@@ -297,8 +294,7 @@ class Pipeline:
         if inst is None:
             return list(self.detector.detect_on_scene(p.image, depth=depth, top_k=self.top_k))
         chk = self.finger_check
-        top_k, kw = (self.top_k, {}) if chk is None else (chk.top_k, {"decode_overrides": {
-            "min_distance": chk.min_distance, "threshold": chk.threshold}})  # fmt: skip
+        top_k, kw = (self.top_k, {}) if chk is None else (chk.top_k, {"decode_overrides": chk.decode_overrides})
         if self.sr_where != "crop":
             found = self.detector.detect_on_target(p.image, inst.mask, depth=depth, top_k=top_k, **kw)
             return list(found) if found else []

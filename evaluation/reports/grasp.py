@@ -138,8 +138,7 @@ def score_targets(
             if check is None:
                 res = det.detect_on_target(st.rgb, t.mask)
             else:
-                res = det.detect_on_target(st.rgb, t.mask, top_k=check.top_k, decode_overrides={
-                    "min_distance": check.min_distance, "threshold": check.threshold})  # fmt: skip
+                res = det.detect_on_target(st.rgb, t.mask, top_k=check.top_k, decode_overrides=check.decode_overrides)
                 if res:
                     top1 = res[0]
                     ordered, why = order_by_finger_clearance(list(res), t.mask, depth, K, check)
@@ -318,9 +317,7 @@ def run(cfg: DictConfig) -> Path:
     result: dict = {"data_root": str(root), "split": rc.split}
     if cfg.checkpoint:
         det = load_detector(cfg.checkpoint, out, "main", int(rc.threads))
-        dc = rc.get("depth_check") or {}
-        check = (FingerCheck(top_k=int(dc.get("top_k", 10)), min_distance=int(dc.get("min_distance", 5)),
-                             threshold=float(dc.get("threshold", 0.05))) if dc.get("enabled") else None)  # fmt: skip
+        check = FingerCheck.from_config(rc.get("depth_check"))
         records = score_targets(det, root, rc.split, rc.limit_scenes, "rect metric", check)
         main = {"checkpoint": str(cfg.checkpoint), "card": {k: det.card.get(k) for k in ("net", "loss", "data_version",
                 "metrics", "parameters", "input")}, "rect_acc": rect_accuracy(records)}  # fmt: skip
