@@ -54,13 +54,18 @@ class FingerCheck:
 
     @classmethod
     def from_config(cls, cfg) -> FingerCheck | None:
-        """A ``depth_check`` config block (``enabled``, ``top_k``, ``min_distance``, ``threshold``) -> the check,
-        or None when it is off."""
+        """A ``depth_check`` config block (``enabled`` and any field of the check, e.g. ``top_k`` or
+        ``finger_thickness_m``) -> the check, or None when it is off."""
+        from datasets.errors import ConfigError
+
         cfg = dict(cfg or {})
-        if not cfg.get("enabled", False):
+        if not cfg.pop("enabled", False):
             return None
-        return cls(top_k=int(cfg.get("top_k", 10)), min_distance=int(cfg.get("min_distance", 5)),
-                   threshold=float(cfg.get("threshold", 0.05)))  # fmt: skip
+        fields = cls.__dataclass_fields__
+        bad = sorted(set(cfg) - set(fields))
+        if bad:
+            raise ConfigError(f"depth_check: unknown key(s) {bad}; known: enabled, {', '.join(fields)}")
+        return cls(**{k: type(getattr(cls, k))(v) for k, v in cfg.items()})
 
     @property
     def decode_overrides(self) -> dict:

@@ -31,6 +31,16 @@ FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # half turn about the TCP z axis
 PLACE_SLOTS = np.array([(-1, -1), (1, 1), (-1, 1), (1, -1), (0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], float)
 
 
+def _toward(T_world: np.ndarray, T_world_other: np.ndarray, lead_m: float) -> np.ndarray:
+    """``T_world`` moved ``lead_m`` horizontally (world x-y) toward ``T_world_other``'s position."""
+    T = np.array(T_world, dtype=float)
+    d = (np.asarray(T_world_other, dtype=float)[:3, 3] - T[:3, 3]) * np.array([1.0, 1.0, 0.0])
+    n = float(np.linalg.norm(d))
+    if lead_m > 0 and n > 1e-9:
+        T[:3, 3] += min(lead_m, 0.5 * n) / n * d
+    return T
+
+
 @dataclass
 class MotionParams:
     """``pipeline.motion`` in config (metres)."""
@@ -49,6 +59,16 @@ class MotionParams:
     # > 0: the approach's first via point is this far straight above the start (rising out of the box like the
     # transfer's lift-off), so the quintic carries the move across; 0: the midpoint at ``via_height_m``
     approach_rise_m: float = 0.0
+    # Leads: each knot next to a rest point also moves this far (world x-y) toward the other end of the move, so
+    # that the base joint is already turning at the knot. With a vertical knot the base starts the quintic at
+    # rest (h1 = θ0 + c τ³ has zero velocity where θ1 = θ0), the other joints do not, and the quintic bulges
+    # upward: the TCP path of a transfer was 1.6x its chord. 0 = the vertical knots.
+    lift_lead_m: float = 0.0  # the transfer's lift-off, toward the box
+    set_down_lead_m: float = 0.0  # the transfer's set-down, back toward the tray
+    approach_rise_lead_m: float = 0.0  # the approach's rise out of the box (``approach_rise_m`` > 0), toward the tray
+    # with leads the transfer flies lower: a plan counts only if its TCP rises at least this far above the grasp
+    # (the loop judges a lift of 5 cm)
+    min_rise_m: float = 0.06
 
     @classmethod
     def from_config(cls, cfg) -> MotionParams:
@@ -227,15 +247,28 @@ class MotionPlanner:
         g_b, place_b = self.to_base(g_w), self.to_base(place_w)
         reach = 0.07 if drug_size_m is None else 0.5 * float(drug_size_m) + 0.01
         known = self.tray_half is not None and self.box_half is not None
-        for lift_dz, set_dz in [low, high] if known and low != high else [high]:
-            lift_b, set_b = self.to_base(up(g_w, lift_dz)), self.to_base(up(place_w, set_dz))
-            q_lift = self.ik(lift_b, q_grasp)
-            q_set = self.ik(set_b, q_lift)
+        # the knots tried: low / conservative heights, each with the leads and vertical; the fastest plan whose
+        # hanging drug clears the rims and that rises min_rise_m is taken, else the old fallback (high, vertical)
+        leads = (self.p.lift_lead_m, self.p.set_down_lead_m)
+        heights = [low, high] if known and low != high else [high]
+        tries = [(h, ld) for h in heights for ld in dict.fromkeys([leads, (0.0, 0.0)])]
+        best = None
+        for (lift_dz, set_dz), (lift_lead, set_lead) in tries:
+            lift_w = _toward(up(g_w, lift_dz), place_w, lift_lead)
+            set_w = _toward(up(place_w, set_dz), g_w, set_lead)
+            knots_b = (self.to_base(lift_w), self.to_base(set_w))
+            q_lift = self.ik(knots_b[0], q_grasp)
+            q_set = self.ik(knots_b[1], q_lift)
             q_place = self.ik(place_b, q_set)
-            q_transfer = np.stack([q_grasp, q_lift, q_set, q_place])
-            transfer = self.plan(q_transfer, "transfer")
-            if (lift_dz, set_dz) == high or self._drug_clears_rims(transfer[0], hang, reach):
-                break
+            q_knots = np.stack([q_grasp, q_lift, q_set, q_place])
+            plan = self.plan(q_knots, "transfer")
+            fallback = (lift_dz, set_dz) == high and (lift_lead, set_lead) == (0.0, 0.0)
+            ok = (not known or self._drug_clears_rims(plan[0], hang, reach)) and (
+                self._rise(plan[0]) - g_w[2, 3] >= self.p.min_rise_m
+            )
+            if (ok or (fallback and best is None)) and (best is None or plan[0].duration < best[0][0].duration):
+                best = (plan, q_knots, knots_b)
+        transfer, q_transfer, (lift_b, set_b) = best
         # retreat_m = 0: no retreat (a hold at the place pose; the next approach rises out of the box)
         rise = max(self.p.retreat_m, self.box_rim_z + 0.02 + 0.03 - place_w[2, 3]) if self.p.retreat_m > 0 else 0.0
         retreat_b = self.to_base(up(place_w, rise))
@@ -278,6 +311,11 @@ class MotionPlanner:
         top = max(self.tray_rim_z, self.box_rim_z) + self.p.rim_clearance_m
         return bool(np.all(P[over, 2] - hang >= top))
 
+    def _rise(self, traj, n: int = 64) -> float:
+        """The highest planned TCP z (world) along ``traj``."""
+        t = np.linspace(0.0, traj.duration, n)
+        return max(float((self.T_world_base @ self.kin.forward(q))[2, 3]) for q in traj.sample(t)[0])
+
     def highest_time(self, traj, t0: float, t1: float, n: int = 64) -> float:
         """The time in [t0, t1] at which the planned TCP is highest in the world (where the loop judges the lift)."""
         t = np.linspace(t0, t1, n)
@@ -295,8 +333,10 @@ class MotionPlanner:
         pre_b = goal_b.copy()
         pre_b[:3, 3] += self.T_base_world[:3, :3] @ np.array([0, 0, self.p.approach_m])
         if self.p.approach_rise_m > 0:
-            via_b = start_b.copy()
-            via_b[:3, 3] += self.T_base_world[:3, :3] @ np.array([0, 0, self.p.approach_rise_m])
+            start_w = self.T_world_base @ start_b
+            via_w = _toward(start_w, T_world_goal, self.p.approach_rise_lead_m)
+            via_w[2, 3] += self.p.approach_rise_m
+            via_b = self.to_base(via_w)
         else:
             via_b = pre_b.copy()
             via_b[:3, 3] = 0.5 * (start_b[:3, 3] + pre_b[:3, 3])

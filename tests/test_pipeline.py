@@ -42,6 +42,34 @@ def test_pick_motions_pass_the_exact_check_with_the_tcp_cap(setup):
     assert np.abs(xy - T[:2, 3]).max() < 0.01
 
 
+def test_knot_leads_shorten_the_transfer_and_fall_back_to_vertical_knots(setup):
+    """Leads move the lift-off toward the box and the set-down back toward the tray (no upward bulge of the
+    quintic); a plan that would not rise ``min_rise_m`` above the grasp falls back to the vertical knots."""
+    import dataclasses
+
+    from inference.kinematics import pose, top_down
+
+    cell, pipe = setup
+    m = pipe.motion
+    T = m.grasp_pose_world(pose([0.0, 0.0, 0.03], top_down(0.3)))  # a 5 cm drug in the middle of the tray
+    m.p = dataclasses.replace(m.p, lift_lead_m=0.0, set_down_lead_m=0.0)
+    vertical = m.pick(cell.q, T, drug_size_m=0.05)
+    m.p = dataclasses.replace(m.p, lift_lead_m=0.02, set_down_lead_m=0.04)
+    led = m.pick(cell.q, T, drug_size_m=0.05)
+    assert led.transfer.duration < 0.85 * vertical.transfer.duration  # measured 3.28 s against 4.48 s
+    for traj in (led.approach, led.transfer):
+        assert check(traj, m.limits, m.planner.tcp).ok
+    assert m._drug_clears_rims(led.transfer, 0.04, 0.035)
+    assert m._rise(led.transfer) - T[2, 3] >= m.p.min_rise_m
+    lift = led.poses_base["lift"][:3, 3] - m.to_base(T)[:3, 3]
+    assert np.hypot(lift[0], lift[1]) == pytest.approx(0.02, abs=1e-6)
+    # nothing with leads rises 2 m: the last try, the vertical knots at the conservative heights, is taken
+    m.p = dataclasses.replace(m.p, min_rise_m=2.0)
+    fallback = m.pick(cell.q, T, drug_size_m=0.05)
+    lift = fallback.poses_base["lift"][:3, 3] - m.to_base(T)[:3, 3]
+    assert np.hypot(lift[0], lift[1]) < 1e-6 and lift[2] > 0
+
+
 def test_selection_and_exclusion(setup):
     cell, pipe = setup
     p = pipe.perceive(exclude=lambda inst: inst.class_name == "Amo")

@@ -50,6 +50,11 @@ motion:                       # heights chosen by measurement (issue 10: outputs
   rim_clearance_m: 0.01       # hanging drug above the tray wall / box rim at lift-off / set-down (0.03)
   retreat_m: 0.0              # 0: no retreat; the capture happens at the place pose, out of view (0.08)
   approach_rise_m: 0.02       # the approach's first via point: straight up out of the box (0: the midpoint)
+  approach_rise_lead_m: 0.02  # ... and this far toward the tray (0: straight up)
+  lift_lead_m: 0.02           # the lift-off knot also this far toward the box (0: straight above the grasp) ...
+  set_down_lead_m: 0.04       # ... the set-down this far back toward the tray: the base turns at the knots, the
+                              # quintic no longer bulges up (fastest of leads / vertical that clears the rims)
+  min_rise_m: 0.06            # a transfer counts only if the TCP rises this far above the grasp (lift judged at 5 cm)
   slot_pitch_m: 0.06          # release points spread over the box (inference.motion.PLACE_SLOTS)
   via_height_m: 0.20          # the midpoint via's height when approach_rise_m = 0
 push:                         # inference/push.py: press-and-drag a drug that offers no grasp (a wall, a neighbour)
