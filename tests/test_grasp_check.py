@@ -161,3 +161,13 @@ def test_the_pipeline_tries_free_candidates_first_and_draws_the_wider_top_k():
     off._detected = lambda p_, i_: Pipeline._detected(off, p_, i_)
     assert [g.center_px[1] for g in Pipeline._grasps_on(off, p, inst)] == [50, 70, 120]
     assert off.detector.asked == (3, None)
+
+
+def test_the_config_block_sets_any_field_and_names_an_unknown_key():
+    from datasets.errors import ConfigError
+
+    assert FingerCheck.from_config({"enabled": False, "top_k": 3}) is None
+    chk = FingerCheck.from_config({"enabled": True, "top_k": 7, "finger_thickness_m": 0.0125})
+    assert (chk.top_k, chk.finger_thickness_m, chk.jaw_size_m) == (7, 0.0125, 0.02)
+    with pytest.raises(ConfigError, match="topk"):
+        FingerCheck.from_config({"enabled": True, "topk": 7})
