@@ -8,7 +8,10 @@ range, velocity, acceleration, the 250 mm/s TCP cap) before they are handed to t
   above the grasp) -> grasp. The last segment is a cubic along a joint-space line (h3 = θ3 + c (τ − t3)³):
   the descent onto the drug;
 - transfer (the paper's): start = grasp, lift-off ``lift_m`` above it, set-down ``set_down_m`` above the
-  place pose, goal = place (the drop-in pose above the dispensing box); h1 and h3 are again joint lines;
+  place pose, goal = place (the drop-in pose above the dispensing box); h1 and h3 are again joint lines. The
+  two knots may lead (``lift_lead_m``, ``set_down_lead_m``: moved toward the other end), which keeps the
+  quintic from bulging upward; of the plans with and without leads, at the low and the conservative heights,
+  the fastest whose hanging drug clears the rims is taken;
 - retreat: place -> ``retreat_m`` straight up (collinear waypoints), where the next capture happens.
 
 A parallel jaw is symmetric under a half turn, so every pose offers its yaw + 180° IK solutions too, and the
@@ -311,16 +314,18 @@ class MotionPlanner:
         top = max(self.tray_rim_z, self.box_rim_z) + self.p.rim_clearance_m
         return bool(np.all(P[over, 2] - hang >= top))
 
+    def _tcp_z(self, traj, t: np.ndarray) -> np.ndarray:
+        """The planned TCP's world z at the times ``t``."""
+        return np.array([(self.T_world_base @ self.kin.forward(q))[2, 3] for q in traj.sample(t)[0]])
+
     def _rise(self, traj, n: int = 64) -> float:
         """The highest planned TCP z (world) along ``traj``."""
-        t = np.linspace(0.0, traj.duration, n)
-        return max(float((self.T_world_base @ self.kin.forward(q))[2, 3]) for q in traj.sample(t)[0])
+        return float(self._tcp_z(traj, np.linspace(0.0, traj.duration, n)).max())
 
     def highest_time(self, traj, t0: float, t1: float, n: int = 64) -> float:
         """The time in [t0, t1] at which the planned TCP is highest in the world (where the loop judges the lift)."""
         t = np.linspace(t0, t1, n)
-        z = [(self.T_world_base @ self.kin.forward(q))[2, 3] for q in traj.sample(t)[0]]
-        return float(t[int(np.argmax(z))])
+        return float(t[int(np.argmax(self._tcp_z(traj, t)))])
 
     def approach_waypoints(self, q_start, T_world_goal: np.ndarray) -> tuple[np.ndarray, tuple]:
         """(4, 6) joint waypoints start -> via -> pre (``approach_m`` above the goal) -> goal, and the base-frame
