@@ -155,3 +155,14 @@ def test_the_lr_schedule_follows_a_step_budget():
 
     assert GraspModule.progress(SimpleNamespace(trainer=trainer(450, 1800))) == 0.25
     assert GraspModule.progress(SimpleNamespace(trainer=trainer(450, -1))) == 450 / 1000 / 500  # epochs only
+
+
+def test_a_study_run_trained_in_pieces_counts_every_piece(tmp_path):
+    """Table 3's train minutes come from the run's metrics.csv, whose ``time/wall_min`` a resumed fit continues."""
+    from evaluation.reports.grasp_study import fit_minutes
+
+    assert fit_minutes(tmp_path, 3.0) == 3.0  # no metrics.csv: the caller's clock
+    (tmp_path / "metrics.csv").write_text(
+        "epoch,step,time/wall_min,val/rect_acc\n0,299,10.5,0.7\n0,300,,\n1,599,42.25,0.8\n1,600,,\n"
+    )
+    assert fit_minutes(tmp_path, 3.0) == 42.25

@@ -55,7 +55,9 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
             run_dir = out / "runs" / f"{model}_s{seed}"
             cache = run_dir / "eval.json"
             if cache.exists():
-                runs.setdefault(model, []).append(json.loads(cache.read_text()))
+                res = json.loads(cache.read_text())
+                res["train_min"] = fit_minutes(run_dir, res.get("train_min", float("nan")))
+                runs.setdefault(model, []).append(res)
                 continue
             trained = run_dir / "trained.json"
             if trained.exists():
@@ -67,7 +69,8 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
                 overrides = [f"model={model}", *budget, f"data.root={root}", *threads, f"seed={seed}", "test=false",
                              *resume_override(run_dir)]  # a killed run resumes from its last.ckpt
                 ckpt = train_run(overrides, run_dir)
-                info = {"checkpoint": str(ckpt), "train_min": (time.time() - t0) / 60, "overrides": overrides,
+                info = {"checkpoint": str(ckpt), "train_min": fit_minutes(run_dir, (time.time() - t0) / 60),
+                        "overrides": overrides,
                         "uptime_after": uptime()}  # fmt: skip
                 write_atomic(trained, json.dumps(info, indent=2))
             res = {"model": model, "seed": int(seed), **info}
@@ -76,6 +79,20 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
             write_atomic(cache, json.dumps(res, indent=2, default=float))
             runs.setdefault(model, []).append(res)
     return {"budget": budget, "runs": runs, "aggregate": aggregate(runs)}
+
+
+def fit_minutes(run_dir: Path, fallback: float) -> float:
+    """The fit's wall minutes: the last ``time/wall_min`` of the run's metrics.csv, which a resumed run
+    continues, so a run trained in pieces counts all of them; ``fallback`` where the file has none."""
+    import csv
+
+    path = Path(run_dir) / "metrics.csv"
+    if path.exists():
+        with path.open(newline="") as f:
+            mins = [float(r["time/wall_min"]) for r in csv.DictReader(f) if r.get("time/wall_min")]
+        if mins:
+            return max(mins)
+    return float(fallback)
 
 
 def _mean_sd(xs: list[float]) -> tuple[float, float]:
