@@ -122,12 +122,14 @@ class GraspDetector:
         """Grasps (best first) in the pixels of ``image`` (already size x size in the network's input form)."""
         return [_rect_to_grasp(r) for r in self._rects(image, depth, top_k, mask, decode_overrides)]
 
+    def _decoding(self, decode_overrides: dict | None = None) -> dict:
+        return {**self.decode_cfg, **(decode_overrides or {})}
+
     def _threshold(self, decode_overrides: dict | None = None) -> float:
-        return float({**self.decode_cfg, **(decode_overrides or {})}.get("threshold", 0.0))
+        return float(self._decoding(decode_overrides).get("threshold", 0.0))
 
     def _rects(self, image, depth, top_k, mask=None, decode_overrides: dict | None = None) -> list[GraspRect]:
-        cfg = {**self.decode_cfg, **(decode_overrides or {})}
-        rects = decode(self.raw(image, depth, mask), self.kind, top_k, **cfg)
+        rects = decode(self.raw(image, depth, mask), self.kind, top_k, **self._decoding(decode_overrides))
         thr = self._threshold(decode_overrides)
         return [r for r in rects if r.score >= thr]
 

@@ -255,7 +255,7 @@ class MotionPlanner:
         leads = (self.p.lift_lead_m, self.p.set_down_lead_m)
         heights = [low, high] if known and low != high else [high]
         tries = [(h, ld) for h in heights for ld in dict.fromkeys([leads, (0.0, 0.0)])]
-        best = None
+        plans = []  # (ok, plan, joint knots, base-frame knots); the last try is the fallback (high, vertical)
         for (lift_dz, set_dz), (lift_lead, set_lead) in tries:
             lift_w = _toward(up(g_w, lift_dz), place_w, lift_lead)
             set_w = _toward(up(place_w, set_dz), g_w, set_lead)
@@ -265,13 +265,13 @@ class MotionPlanner:
             q_place = self.ik(place_b, q_set)
             q_knots = np.stack([q_grasp, q_lift, q_set, q_place])
             plan = self.plan(q_knots, "transfer")
-            fallback = (lift_dz, set_dz) == high and (lift_lead, set_lead) == (0.0, 0.0)
             ok = (not known or self._drug_clears_rims(plan[0], hang, reach)) and (
                 self._rise(plan[0]) - g_w[2, 3] >= self.p.min_rise_m
             )
-            if (ok or (fallback and best is None)) and (best is None or plan[0].duration < best[0][0].duration):
-                best = (plan, q_knots, knots_b)
-        transfer, q_transfer, (lift_b, set_b) = best
+            plans.append((ok, plan, q_knots, knots_b))
+        _, transfer, q_transfer, (lift_b, set_b) = min(
+            (c for c in plans if c[0]), key=lambda c: c[1][0].duration, default=plans[-1]
+        )
         # retreat_m = 0: no retreat (a hold at the place pose; the next approach rises out of the box)
         rise = max(self.p.retreat_m, self.box_rim_z + 0.02 + 0.03 - place_w[2, 3]) if self.p.retreat_m > 0 else 0.0
         retreat_b = self.to_base(up(place_w, rise))
@@ -316,7 +316,7 @@ class MotionPlanner:
 
     def _tcp_z(self, traj, t: np.ndarray) -> np.ndarray:
         """The planned TCP's world z at the times ``t``."""
-        return np.array([(self.T_world_base @ self.kin.forward(q))[2, 3] for q in traj.sample(t)[0]])
+        return (self.T_world_base @ self.kin.forward(traj.sample(t)[0]))[:, 2, 3]
 
     def _rise(self, traj, n: int = 64) -> float:
         """The highest planned TCP z (world) along ``traj``."""

@@ -11,6 +11,7 @@ one model/seed each, then a last call with all of them aggregates).
 
 from __future__ import annotations
 
+import csv
 import json
 import time
 from pathlib import Path
@@ -84,8 +85,6 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
 def fit_minutes(run_dir: Path, fallback: float) -> float:
     """The fit's wall minutes: the last ``time/wall_min`` of the run's metrics.csv, which a resumed run
     continues, so a run trained in pieces counts all of them; ``fallback`` where the file has none."""
-    import csv
-
     path = Path(run_dir) / "metrics.csv"
     if path.exists():
         with path.open(newline="") as f:
