@@ -14,6 +14,10 @@ range, velocity, acceleration, the 250 mm/s TCP cap) before they are handed to t
   the fastest whose hanging drug clears the rims is taken;
 - retreat: place -> ``retreat_m`` straight up (collinear waypoints), where the next capture happens.
 
+With ``time_optimal`` (not in the paper) each planned 3-5-3 path keeps its geometry and is flown along its
+time-optimal time law (``planner.retime``: TOPP-RA on a grid, limits certified by Bernstein bounds): the 3-5-3's
+own timing meets the TCP cap at one instant only, the retimed path runs against a limit almost throughout.
+
 A parallel jaw is symmetric under a half turn, so every pose offers its yaw + 180° IK solutions too, and the
 one nearest the previous waypoint is taken (no wrist unwinding).
 """
@@ -27,6 +31,7 @@ import numpy as np
 from .kinematics import UR5, IKError, choose_nearest, rot_z
 from .planner.constraints import check
 from .planner.planner import Planner, PlanningError
+from .planner.retime import retime_checked
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # half turn about the TCP z axis
 # release points in the box (world x, y in units of ``slot_pitch_m`` from its centre): the corners first, so
@@ -72,6 +77,12 @@ class MotionParams:
     # with leads the transfer flies lower: a plan counts only if its TCP rises at least this far above the grasp
     # (the loop judges a lift of 5 cm)
     min_rise_m: float = 0.06
+    # not in the paper: fly each planned 3-5-3 path along its time-optimal time law (``planner.retime``,
+    # TOPP-RA on a grid, certified limits); False = the 3-5-3's own timing (the paper's)
+    time_optimal: bool = False
+    # with time_optimal: the TCP speed cap (m/s) on the first and last segment of each motion, where the fingers
+    # are among the drugs (lift-off, descent, set-down into the box); 0 = the full cap throughout
+    end_speed_m_s: float = 0.0
 
     @classmethod
     def from_config(cls, cfg) -> MotionParams:
@@ -83,7 +94,11 @@ class MotionParams:
             raise ConfigError(
                 f"pipeline.motion: unknown key(s) {bad}; known: {sorted(cls.__dataclass_fields__)}"
             )
-        return cls(**{k: float(v) for k, v in cfg.items()})
+        kinds = {k: bool if isinstance(f.default, bool) else float for k, f in cls.__dataclass_fields__.items()}
+        for k, v in cfg.items():
+            if kinds[k] is bool and not isinstance(v, bool):
+                raise ConfigError(f"pipeline.motion.{k}: expected true or false, got {v!r}")
+        return cls(**{k: kinds[k](v) for k, v in cfg.items()})
 
 
 @dataclass
@@ -183,13 +198,17 @@ class MotionPlanner:
         )
 
     def plan(self, waypoints: np.ndarray, what: str) -> tuple[object, float]:
-        """The planner's trajectory through (4, 6) waypoints, re-checked exactly; (trajectory, wall s)."""
+        """The planner's trajectory through (4, 6) waypoints, re-checked exactly (with ``time_optimal``: its
+        path retimed, ``planner.retime``); (trajectory, wall s)."""
         import time
 
         t0 = time.perf_counter()
         traj = self.planner.plan(waypoints)
+        if self.p.time_optimal:
+            traj, report = retime_checked(traj, self.limits, self.planner.tcp, end_speed=self.p.end_speed_m_s)
+        else:
+            report = check(traj, self.limits, self.planner.tcp)
         wall = time.perf_counter() - t0
-        report = check(traj, self.limits, self.planner.tcp)
         if not report.ok:
             raise PlanningError(f"{what}: the planned trajectory fails the exact check: {report.violations}")
         return traj, wall

@@ -70,6 +70,29 @@ def test_knot_leads_shorten_the_transfer_and_fall_back_to_vertical_knots(setup):
     assert np.hypot(lift[0], lift[1]) < 1e-6 and lift[2] > 0
 
 
+
+def test_time_optimal_pick_flies_the_same_paths_faster_within_the_limits(setup):
+    """``motion.time_optimal``: every motion of a pick is its 3-5-3 path retimed (``planner.retime``), shorter,
+    with the certified check passed; the grasp and place poses do not change."""
+    import dataclasses
+
+    from inference.planner.retime import Retimed, check_retimed
+
+    cell, pipe = setup
+    m = pipe.motion
+    p = pipe.perceive()
+    target, _ = pipe.choose_target(p)
+    T = m.grasp_pose_world(target.grasp3d.T_world_tcp)
+    paper = m.pick(cell.q, T)
+    m.p = dataclasses.replace(m.p, time_optimal=True)
+    fast = m.pick(cell.q, T)
+    for name in ("approach", "transfer"):
+        a, b = getattr(paper, name), getattr(fast, name)
+        assert isinstance(b, Retimed) and check_retimed(b, m.limits, m.planner.tcp).ok
+        assert b.duration < 0.8 * a.duration  # measured 35-45 % shorter
+        np.testing.assert_allclose(b.sample([b.duration])[0], a.sample([a.duration])[0], atol=1e-9)
+    assert fast.retreat.duration == paper.retreat.duration  # a hold (retreat_m = 0) stays a hold
+
 def test_selection_and_exclusion(setup):
     cell, pipe = setup
     p = pipe.perceive(exclude=lambda inst: inst.class_name == "Amo")

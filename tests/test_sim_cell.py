@@ -97,7 +97,10 @@ def test_cell_implements_the_interfaces_and_home_leaves_the_view_clear(cell):
     assert state.gripper_opening_m == pytest.approx(cell.gripper_params.stroke_m, abs=1e-3)
 
 
-def test_controller_tracks_a_planned_transfer_to_a_millimetre(cell):
+@pytest.mark.parametrize("time_optimal", [False, True])
+def test_controller_tracks_a_planned_transfer_to_a_millimetre(cell, time_optimal):
+    from inference.planner.retime import retime_checked
+
     cell.reset(1, n_drugs=1)
     layout = cell.layout
     kin = layout.kinematics()
@@ -106,6 +109,8 @@ def test_controller_tracks_a_planned_transfer_to_a_millimetre(cell):
         load_config("exact", [f"kinematics.tool_offset={list(layout.tool_offset)}"])
     )
     traj = planner.plan(q)
+    if time_optimal:  # the retimed path: bang-bang path acceleration, steps in the reference acceleration
+        traj = retime_checked(traj, planner.limits, planner.tcp)[0]
     cell.robot.set_joints_now(q[0])
     res = cell.robot.execute(traj)
     assert res.ok, res.reason

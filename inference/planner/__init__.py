@@ -8,6 +8,17 @@ velocity / acceleration / position limits and an optional TCP speed cap.
 
 from .constraints import BatchEvaluator, Feasibility, TcpSpeed, check
 from .limits import Limits
+from .retime import Retimed, check_retimed, retime_checked
 from .trajectory353 import Trajectory
 
-__all__ = ["BatchEvaluator", "Feasibility", "Limits", "TcpSpeed", "Trajectory", "check"]
+__all__ = [
+    "BatchEvaluator",
+    "Feasibility",
+    "Limits",
+    "Retimed",
+    "TcpSpeed",
+    "Trajectory",
+    "check",
+    "check_retimed",
+    "retime_checked",
+]
