@@ -45,6 +45,7 @@ class EpisodeRunner:
     def __init__(self, cell, pipeline: Pipeline, cfg, log=None, recorder_factory=None):
         self.cell, self.pipe, self.motion = cell, pipeline, pipeline.motion
         self.robot = pipeline.robot
+        self._stopped_on_contact = False  # the last motion was a guarded stop (``_run``)
         self.cfg = cfg
         ep = cfg.get("episode") or {}
         self.n_drugs = int(ep.get("n_drugs", 10))
@@ -153,8 +154,9 @@ class EpisodeRunner:
         rec.plan(plan)
         self._execute(a, rec, target, plan, order)
 
-    def _run(self, a, rec, name, traj) -> bool:
-        res = self.robot.execute(traj)
+    def _run(self, a, rec, name, traj, stop_error_m: float | None = None) -> bool:
+        res = self.robot.execute(traj, stop_error_m=stop_error_m) if stop_error_m else self.robot.execute(traj)
+        self._stopped_on_contact = bool(getattr(res, "stopped_on_contact", False))
         rec.motion(name, traj, res)
         if not res.ok:
             a.cause = "collision" if res.collision else "tracking"
@@ -235,9 +237,14 @@ class EpisodeRunner:
         ok_class = (
             order.wants(a.held_class) if order is not None else (wanted is None or a.held_class == wanted)
         )
-        if not self._run(a, rec, "transfer", TimeWindow(tr, t_set, tr.duration, settle=True)):
+        guard = self.motion.p.set_down_guard_m or None  # the set-down: place "until contact" when asked for
+        if not self._run(a, rec, "transfer", TimeWindow(tr, t_set, tr.duration, settle=True), stop_error_m=guard):
             self._recover(rec)
             return
+        stopped = self._stopped_on_contact
+        if stopped:
+            rec.event("set-down stopped on contact in the box: released there")
+            a.detail = "set-down stopped on contact, released there"
         if not ok_class:
             a.cause = "wrong_class"
             a.detail = (
@@ -248,7 +255,8 @@ class EpisodeRunner:
             return
         getattr(robot, "command_gripper", robot.open_gripper)(None)  # the release: the jaws open while it falls
         self._hold(self.settle_s)
-        self._retreat(a, rec, plan)
+        if not stopped:  # a guarded stop holds above the place pose: the next approach rises from there
+            self._retreat(a, rec, plan)
         in_box = set(self.cell.objects_in_box())
         if held in in_box:
             a.success = True

@@ -83,6 +83,9 @@ class MotionParams:
     # with time_optimal: the TCP speed cap (m/s) on the first and last segment of each motion, where the fingers
     # are among the drugs (lift-off, descent, set-down into the box); 0 = the full cap throughout
     end_speed_m_s: float = 0.0
+    # > 0: the set-down into the box is a guarded move: where the TCP lags its reference by this much (the fingers
+    # or the drug met the drugs already in the box) the arm stops and releases there; 0 = the tracking fault
+    set_down_guard_m: float = 0.0
 
     @classmethod
     def from_config(cls, cfg) -> MotionParams:
@@ -197,14 +200,14 @@ class MotionPlanner:
             np.concatenate(sols), reference, self.limits.position_min, self.limits.position_max
         )
 
-    def plan(self, waypoints: np.ndarray, what: str) -> tuple[object, float]:
-        """The planner's trajectory through (4, 6) waypoints, re-checked exactly (with ``time_optimal``: its
-        path retimed, ``planner.retime``); (trajectory, wall s)."""
+    def plan(self, waypoints: np.ndarray, what: str, retime: bool = True) -> tuple[object, float]:
+        """The planner's trajectory through (4, 6) waypoints, re-checked exactly (with ``time_optimal`` and
+        ``retime``: its path retimed, ``planner.retime``); (trajectory, wall s)."""
         import time
 
         t0 = time.perf_counter()
         traj = self.planner.plan(waypoints)
-        if self.p.time_optimal:
+        if self.p.time_optimal and retime:
             traj, report = retime_checked(traj, self.limits, self.planner.tcp, end_speed=self.p.end_speed_m_s)
         else:
             report = check(traj, self.limits, self.planner.tcp)

@@ -182,8 +182,8 @@ def plan_push(motion, q_start, action: PushAction, params: PushParams, yaw_rad: 
         "push_back": np.stack([q_drag[-1], q_lift, q_above, np.asarray(q_start, float)]),
     }
     trajs, walls = {}, {}
-    for name, q in wp.items():
-        trajs[name], walls[name] = motion.plan(q, name)
+    for name, q in wp.items():  # the drag presses on a drug: it keeps the 3-5-3's own, gentler timing
+        trajs[name], walls[name] = motion.plan(q, name, retime=name != "drag")
     return PushPlan(trajs["push_approach"], trajs["drag"], trajs["push_back"], wp, walls,
                     {k: float(t.duration) for k, t in trajs.items()})
 

@@ -37,6 +37,8 @@ class ExecutionResult:
     collision: str | None = None
     sim_time_s: float = 0.0  # duration of the motion (simulated seconds)
     max_joint_error_rad: float = 0.0
+    # a guarded move (``execute(traj, stop_error_m=...)``) that stopped where the arm met something: ok stays True
+    stopped_on_contact: bool = False
     # optional curves for logging (rerun): t, q, q_ref, tcp, tcp_ref (world) at 50 Hz
     samples: dict = field(default_factory=dict)
 
@@ -49,9 +51,11 @@ class Robot(Protocol):
 
     def state(self) -> RobotState: ...
 
-    def execute(self, traj) -> ExecutionResult:
+    def execute(self, traj, stop_error_m: float | None = None) -> ExecutionResult:
         """Follow ``traj`` (an ``inference.planner`` Trajectory: ``sample(t) -> (q, qd, qdd)``, ``.duration``),
-        starting at the current state (its first point must be the current q)."""
+        starting at the current state (its first point must be the current q). ``stop_error_m``: a guarded move
+        (a place "until contact"): where the TCP lags its reference by more than this, stop and hold there with
+        ``stopped_on_contact`` (a real arm: a force threshold)."""
         ...
 
     def move_joints(self, q_goal, duration_s: float | None = None) -> ExecutionResult:

@@ -108,7 +108,7 @@ class FakeCell:
     def state(self):
         return RobotState(self.q.copy(), np.zeros(6), self.opening, self.kin.forward(self.q), self.sim_time_s)
 
-    def execute(self, traj):
+    def execute(self, traj, stop_error_m=None):
         q0 = traj.sample(np.array([0.0]))[0][0]
         if np.abs(q0 - self.q).max() > 1e-6:
             return ExecutionResult(False, "trajectory does not start at the current q")

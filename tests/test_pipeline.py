@@ -6,6 +6,7 @@ from fake_cell import FakeCell
 
 from inference.pipeline import NothingFound, _pick_oracle_grasp
 from inference.planner.constraints import check
+from inference.planner.retime import check_trajectory
 from inference.run import build_pipeline, load_config
 from inference.selection import Instance
 
@@ -24,8 +25,9 @@ def test_pick_motions_pass_the_exact_check_with_the_tcp_cap(setup):
     assert m.planner.tcp is not None and m.planner.limits.tcp_speed == pytest.approx(0.25)
     T = m.grasp_pose_world(target.grasp3d.T_world_tcp)
     plan = m.pick(cell.q, T)
+    assert m.p.time_optimal  # the default: the 3-5-3 paths retimed (test_planner_retime.py)
     for traj in (plan.approach, plan.transfer, plan.retreat):
-        rep = check(traj, m.limits, m.planner.tcp)
+        rep = check_trajectory(traj, m.limits, m.planner.tcp)
         assert rep.ok and rep.max_tcp_speed <= 0.25 * (1 + 1e-9)
     # the approach ends at the grasp, the transfer at the drop-in pose above the box
     assert np.allclose(m.T_world_base @ m.kin.forward(plan.waypoints["approach"][-1]), T, atol=1e-6)
@@ -52,7 +54,7 @@ def test_knot_leads_shorten_the_transfer_and_fall_back_to_vertical_knots(setup):
     cell, pipe = setup
     m = pipe.motion
     T = m.grasp_pose_world(pose([0.0, 0.0, 0.03], top_down(0.3)))  # a 5 cm drug in the middle of the tray
-    m.p = dataclasses.replace(m.p, lift_lead_m=0.0, set_down_lead_m=0.0)
+    m.p = dataclasses.replace(m.p, lift_lead_m=0.0, set_down_lead_m=0.0, time_optimal=False)  # the 3-5-3 timing
     vertical = m.pick(cell.q, T, drug_size_m=0.05)
     m.p = dataclasses.replace(m.p, lift_lead_m=0.02, set_down_lead_m=0.04)
     led = m.pick(cell.q, T, drug_size_m=0.05)
@@ -83,6 +85,7 @@ def test_time_optimal_pick_flies_the_same_paths_faster_within_the_limits(setup):
     p = pipe.perceive()
     target, _ = pipe.choose_target(p)
     T = m.grasp_pose_world(target.grasp3d.T_world_tcp)
+    m.p = dataclasses.replace(m.p, time_optimal=False)
     paper = m.pick(cell.q, T)
     m.p = dataclasses.replace(m.p, time_optimal=True)
     fast = m.pick(cell.q, T)

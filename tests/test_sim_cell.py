@@ -269,3 +269,26 @@ def test_oracle_grasps_of_a_lone_drug_off_the_image_centre(cell):
     pipe = build_pipeline(load_config(["perception=oracle"]), cell, cell.layout)
     target, _ = pipe.choose_target(pipe.perceive())
     assert target.instance.group_id == 1
+
+
+def test_a_guarded_move_stops_on_contact_before_the_tracking_fault(cell):
+    """``execute(traj, stop_error_m=...)`` (the set-down "until contact", ``pipeline.motion.set_down_guard_m``):
+    pressing the closed fingers down through a drug stops where the TCP lags 5 mm, ok; unguarded, the same
+    move ends in a fault (measured: the finger reaches the tray floor)."""
+    from inference.sim.controller import QuinticMove
+
+    kin = cell.layout.kinematics()
+    for guard in (0.005, None):
+        cell.reset(2, classes=["Amo"])
+        robot, p = cell.robot, cell.drug_positions()[0]
+        robot.close_gripper()
+        q_above = _ik_near(kin, cell.layout.T_base_world @ pose([p[0], p[1], p[2] + 0.06], top_down(0.0)),
+                           robot.state().q)
+        assert robot.move_joints(q_above).ok
+        q_press = _ik_near(kin, cell.layout.T_base_world @ pose([p[0], p[1], p[2] - 0.005], top_down(0.0)), q_above)
+        res = robot.execute(QuinticMove(q_above, q_press, 1.0), stop_error_m=guard)
+        if guard:
+            assert res.ok and res.stopped_on_contact and 0.005 < res.max_tcp_error_m < 0.006
+            assert (cell.layout.T_world_base @ robot.state().T_base_tcp)[2, 3] > p[2] + 0.005  # held above the drug
+        else:
+            assert not res.ok and not res.stopped_on_contact

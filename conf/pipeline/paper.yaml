@@ -57,9 +57,12 @@ motion:                       # heights chosen by measurement (issue 10: outputs
   min_rise_m: 0.06            # a transfer counts only if the TCP rises this far above the grasp (lift judged at 5 cm)
   slot_pitch_m: 0.06          # release points spread over the box (inference.motion.PLACE_SLOTS)
   via_height_m: 0.20          # the midpoint via's height when approach_rise_m = 0
-  time_optimal: false         # not in the paper: fly each 3-5-3 path along its time-optimal time law
+  time_optimal: true          # not in the paper: fly each 3-5-3 path along its time-optimal time law
                               # (inference/planner/retime.py, TOPP-RA, certified limits); false = the 3-5-3's timing
-  end_speed_m_s: 0.0          # with time_optimal: TCP cap on each motion's first / last segment (0 = the full cap)
+  set_down_guard_m: 0.005     # the set-down into the box stops on contact (TCP lag > 5 mm: the fingers or the drug
+                              # met the drugs already there) and releases there; 0 = a tracking fault
+  end_speed_m_s: 0.10         # with time_optimal: TCP cap on each motion's first / last segment, where the fingers
+                              # are among the drugs (0 = the 250 mm/s cap throughout)
 push:                         # inference/push.py: press-and-drag a drug that offers no grasp (a wall, a neighbour)
   enabled: true
   distance_m: 0.05            # drag length (shorter where the closed fingers would reach a wall)

@@ -240,6 +240,11 @@ def check_retimed(traj: Retimed, limits: Limits, tcp: TcpSpeed | None = None) ->
     return Feasibility(vmax, amax, pmin, pmax, tcp_max, scale, bad)
 
 
+def check_trajectory(traj, limits: Limits, tcp: TcpSpeed | None = None) -> Feasibility:
+    """The limit check that fits the trajectory: ``check_retimed`` for a ``Retimed``, else the 3-5-3's exact check."""
+    return check_retimed(traj, limits, tcp) if isinstance(traj, Retimed) else check(traj, limits, tcp)
+
+
 def retime_checked(
     path: Trajectory,
     limits: Limits,

@@ -145,9 +145,11 @@ class SimRobot:
         return f"{self.model.geom(a).name} with {self.model.geom(b).name}"
 
     # -- motion --------------------------------------------------------------------------------------
-    def execute(self, traj) -> ExecutionResult:
+    def execute(self, traj, stop_error_m: float | None = None) -> ExecutionResult:
         """Follow ``traj`` (``sample(t) -> q, qd, qdd`` and ``duration``), then hold its end for ``settle_s``
-        (not when ``traj.settle`` is False: a window of a longer motion, which the next window continues)."""
+        (not when ``traj.settle`` is False: a window of a longer motion, which the next window continues).
+        ``stop_error_m``: a guarded move: a TCP lag beyond it stops the arm and holds it there (ok, with
+        ``stopped_on_contact``) before the tracking fault (``max_tracking_error_m``) could trip."""
         try:
             duration = float(traj.duration)
             q0 = traj.sample([0.0])[0][0]
@@ -175,14 +177,16 @@ class SimRobot:
         if np.any(q_ref < lo - 1e-9) or np.any(q_ref > hi + 1e-9):
             return ExecutionResult(False, "invalid trajectory: outside the joint position limits")
         tcp_ref = (self.T_world_base @ self.kinematics.forward(q_ref))[:, :3, 3]
-        result = self._track(q_ref, qd_ref, qdd_ref, tcp_ref, t_rel)
-        self.flowing = result.ok and settle == 0
+        result = self._track(q_ref, qd_ref, qdd_ref, tcp_ref, t_rel, stop_error_m)
+        self.flowing = result.ok and settle == 0 and not result.stopped_on_contact
         return result
 
-    def _track(self, q_ref, qd_ref, qdd_ref, tcp_ref, t_rel) -> ExecutionResult:
+    def _track(self, q_ref, qd_ref, qdd_ref, tcp_ref, t_rel, stop_error_m=None) -> ExecutionResult:
         m, d, tr = self.model, self.data, self.tracker
         t_start = self.time_s
         max_err, max_jerr = 0.0, 0.0
+        guard = float(stop_error_m) if stop_error_m else np.inf
+        stopped = False
         log = {"t": [], "q": [], "q_ref": [], "tcp": [], "tcp_ref": []}
         collision, reason = None, ""
         mujoco.mj_forward(m, d)
@@ -210,14 +214,16 @@ class SimRobot:
                 reason = "physics diverged (non-finite state)"
             elif err > self.max_error_m:
                 reason = f"tracking error {err * 1000:.1f} mm > {self.max_error_m * 1000:.0f} mm"
-            if reason:
+            elif err > guard:
+                stopped = True
+            if reason or stopped:
                 mujoco.mj_step2(m, d)  # finish this step without new torques, then stop
                 break
             tr.apply(q_ref[i], qd_ref[i], qdd_ref[i])
             mujoco.mj_step2(m, d)
-        if reason:
+        if reason or stopped:
             if np.all(np.isfinite(d.qpos)):
-                self.q_cmd = tr.q  # protective stop: hold where the arm is
+                self.q_cmd = tr.q  # protective stop / guarded stop: hold where the arm is
                 self.hold(self.settle_steps)
         else:
             self.q_cmd = q_ref[-1].copy()
@@ -230,6 +236,7 @@ class SimRobot:
             sim_time_s=self.time_s - t_start,
             max_joint_error_rad=max_jerr,
             samples=samples,
+            stopped_on_contact=stopped and not reason,
         )
 
     def hold(self, n_steps: int) -> str | None:
