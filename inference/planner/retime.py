@@ -29,6 +29,7 @@ import numpy as np
 
 from .constraints import RTOL, Feasibility, TcpSpeed, check
 from .limits import Limits
+from .planner import PlanningError
 from .trajectory353 import Trajectory, position_range
 
 MAX_DEGREE = 10  # a quintic in s composed with a quadratic s(τ)
@@ -211,7 +212,7 @@ def retime(
     with np.errstate(divide="ignore"):
         dt = 2 * ds / (sdot[:-1] + sdot[1:])
     if not np.all(np.isfinite(dt)):
-        raise ValueError("retime: the path cannot move (a zero-speed point inside it)")
+        raise PlanningError("retime: the path cannot move (a zero-speed point inside it)")
     return Retimed(path, s, sdot, u, np.concatenate([[0.0], np.cumsum(dt)]), knot_index)
 
 
