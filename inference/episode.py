@@ -155,8 +155,8 @@ class EpisodeRunner:
         self._execute(a, rec, target, plan, order)
 
     def _run(self, a, rec, name, traj, stop_error_m: float | None = None) -> bool:
-        res = self.robot.execute(traj, stop_error_m=stop_error_m) if stop_error_m else self.robot.execute(traj)
-        self._stopped_on_contact = bool(getattr(res, "stopped_on_contact", False))
+        res = self.robot.execute(traj, stop_error_m=stop_error_m)
+        self._stopped_on_contact = res.stopped_on_contact
         rec.motion(name, traj, res)
         if not res.ok:
             a.cause = "collision" if res.collision else "tracking"

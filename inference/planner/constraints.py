@@ -200,19 +200,28 @@ def check(trajectory: Trajectory, limits: Limits, tcp: TcpSpeed | None = None) -
     t = trajectory.durations[:, None]
     vmax, amax = (dv / t).max(axis=0), (da / t**2).max(axis=0)
     lo, hi = position_range(trajectory.coeffs)
-    pmin, pmax = lo.min(axis=0), hi.max(axis=0)
+    tcp_ratio = None
+    if tcp is not None:
+        tcp_ratio = float(tcp.ratio(trajectory.coeffs[None], trajectory.durations[None], tcp.check_samples)[0])
+    return feasibility(vmax, amax, lo.min(axis=0), hi.max(axis=0), limits, tcp, tcp_ratio)
+
+
+def feasibility(
+    vmax, amax, pmin, pmax, limits: Limits, tcp: TcpSpeed | None = None, tcp_ratio=None, noun: str = ""
+) -> Feasibility:
+    """The verdict on a trajectory's per-joint maxima (J,) and range against the limits: the smallest time
+    scale that meets them and every violation (``noun``, e.g. "bound", names what the maxima are)."""
     scale = max(float((vmax / limits.velocity).max()), float(np.sqrt((amax / limits.acceleration).max())))
     tcp_max = None
-    if tcp is not None:
-        ratio = float(tcp.ratio(trajectory.coeffs[None], trajectory.durations[None], tcp.check_samples)[0])
-        tcp_max, scale = ratio * tcp.cap, max(scale, ratio)
+    if tcp_ratio is not None:
+        tcp_max, scale = tcp_ratio * tcp.cap, max(scale, tcp_ratio)
     bad = []
     for name, value, limit in (
         ("velocity", vmax, limits.velocity),
         ("acceleration", amax, limits.acceleration),
     ):
         for j in np.flatnonzero(value > limit * (1 + RTOL)):
-            bad.append(f"joint {j} {name} {value[j]:.6g} > {limit[j]:.6g}")
+            bad.append(f"joint {j} {(name + ' ' + noun).rstrip()} {value[j]:.6g} > {limit[j]:.6g}")
     tol = RTOL * np.maximum(1.0, np.abs(limits.position_max - limits.position_min))
     for j in np.flatnonzero((pmin < limits.position_min - tol) | (pmax > limits.position_max + tol)):
         bad.append(f"joint {j} position range [{pmin[j]:.6g}, {pmax[j]:.6g}] leaves the joint limits")

@@ -23,28 +23,16 @@ a limit is slowed down uniformly (ṡ / k, u / k²) until it does not. The TCP s
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import comb
 
 import numpy as np
 
-from .constraints import RTOL, Feasibility, TcpSpeed, check
+from .constraints import Feasibility, TcpSpeed, check, feasibility
 from .limits import Limits
 from .planner import PlanningError
-from .trajectory353 import Trajectory, position_range
+from .trajectory353 import Trajectory, _bernstein_matrix, position_range, sample_at_rate
 
 MAX_DEGREE = 10  # a quintic in s composed with a quadratic s(τ)
-
-
-def _bernstein(n: int) -> np.ndarray:
-    """(n+1, n+1): power coefficients on [0, 1] -> Bernstein coefficients (b_i = Σ_k C(i,k)/C(n,k) c_k)."""
-    M = np.zeros((n + 1, n + 1))
-    for i in range(n + 1):
-        for k in range(i + 1):
-            M[i, k] = comb(i, k) / comb(n, k)
-    return M
-
-
-_BERN_V, _BERN_A = _bernstein(MAX_DEGREE - 1), _bernstein(MAX_DEGREE - 2)
+_BERN_V, _BERN_A = _bernstein_matrix(MAX_DEGREE - 1), _bernstein_matrix(MAX_DEGREE - 2)
 
 
 @dataclass(frozen=True)
@@ -98,11 +86,7 @@ class Retimed:
 
     def sample_at_rate(self, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(times, q, qd, qdd) at ``rate_hz``, always including t = 0 and t = T."""
-        if not rate_hz > 0:
-            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
-        n = int(np.ceil(self.duration * rate_hz)) + 1
-        times = np.linspace(0.0, self.duration, max(n, 2))
-        return (times, *self.sample(times))
+        return sample_at_rate(self, rate_hz)
 
     # -- certified bounds ---------------------------------------------------------------------------
     def interval_polynomials(self) -> np.ndarray:
@@ -147,12 +131,12 @@ def _grid(knots: np.ndarray, intervals: int, min_per_segment: int = 16) -> tuple
     return grid, np.concatenate([[0], np.cumsum(counts)])
 
 
-def _controllable(A, B, C, ds: float, lo_next: float, hi_next: float, x_max: float) -> float:
+def _controllable(A, B, C, ds: float, hi_next: float, x_max: float) -> float:
     """The largest x at a grid point from which some u meets A u + B x <= C and lands x + 2 ds u in
-    [lo_next, hi_next]; Fourier-Motzkin on the two-variable LP. 0 is always in the set (rest)."""
+    [0, hi_next]; Fourier-Motzkin on the two-variable LP. 0 is always in the set (rest)."""
     A = np.concatenate([A, [2 * ds, -2 * ds]])
     B = np.concatenate([B, [1.0, -1.0]])
-    C = np.concatenate([C, [hi_next, -lo_next]])
+    C = np.concatenate([C, [hi_next, 0.0]])
     eps = 1e-12 * np.abs(A).max()
     up, down, flat = A > eps, A < -eps, np.abs(A) <= eps
     alpha, beta = C / np.where(flat, 1.0, A), -B / np.where(flat, 1.0, A)  # u <= / >= alpha + beta x
@@ -197,7 +181,7 @@ def retime(
     C = np.tile(amax, 4)
     hi = np.zeros(n + 1)
     for i in range(n - 1, -1, -1):  # backward: controllable sets [0, hi_i]
-        hi[i] = _controllable(A[i], B[i], C, ds[i], 0.0, hi[i + 1], x_max[i])
+        hi[i] = _controllable(A[i], B[i], C, ds[i], hi[i + 1], x_max[i])
     x, u = np.zeros(n + 1), np.zeros(n)
     for i in range(n):  # forward: the largest path acceleration that stays controllable
         Ai, Bi = A[i], B[i]
@@ -221,24 +205,12 @@ def check_retimed(traj: Retimed, limits: Limits, tcp: TcpSpeed | None = None) ->
     the path's exact joint range (unchanged by retiming), the TCP speed sampled at ``tcp.check_samples``."""
     vmax, amax = traj.bounds()
     lo, hi = position_range(traj.path.coeffs)
-    pmin, pmax = lo.min(axis=0), hi.max(axis=0)
-    scale = max(float((vmax / limits.velocity).max()), float(np.sqrt((amax / limits.acceleration).max())))
-    tcp_max = None
+    tcp_ratio = None
     if tcp is not None:
         t = np.linspace(0.0, traj.duration, tcp.check_samples)
         q, qd, _ = traj.sample(np.union1d(t, traj.t))
-        tcp_max = float(tcp.speed_fn(q, qd).max())
-        scale = max(scale, tcp_max / tcp.cap)
-    bad = []
-    for name, value, limit in (("velocity", vmax, limits.velocity), ("acceleration", amax, limits.acceleration)):
-        for j in np.flatnonzero(value > limit * (1 + RTOL)):
-            bad.append(f"joint {j} {name} bound {value[j]:.6g} > {limit[j]:.6g}")
-    tol = RTOL * np.maximum(1.0, np.abs(limits.position_max - limits.position_min))
-    for j in np.flatnonzero((pmin < limits.position_min - tol) | (pmax > limits.position_max + tol)):
-        bad.append(f"joint {j} position range [{pmin[j]:.6g}, {pmax[j]:.6g}] leaves the joint limits")
-    if tcp_max is not None and tcp_max > tcp.cap * (1 + RTOL):
-        bad.append(f"TCP speed {tcp_max:.6g} m/s > cap {tcp.cap:.6g} m/s")
-    return Feasibility(vmax, amax, pmin, pmax, tcp_max, scale, bad)
+        tcp_ratio = float(tcp.speed_fn(q, qd).max()) / tcp.cap
+    return feasibility(vmax, amax, lo.min(axis=0), hi.max(axis=0), limits, tcp, tcp_ratio, noun="bound")
 
 
 def check_trajectory(traj, limits: Limits, tcp: TcpSpeed | None = None) -> Feasibility:

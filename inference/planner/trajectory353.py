@@ -265,17 +265,22 @@ class Trajectory:
 
     def sample_at_rate(self, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(times, q, qd, qdd) at ``rate_hz``, always including t = 0 and t = T."""
-        if not rate_hz > 0:
-            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
-        n = int(np.ceil(self.duration * rate_hz)) + 1
-        times = np.linspace(0.0, self.duration, max(n, 2))
-        return (times, *self.sample(times))
+        return sample_at_rate(self, rate_hz)
 
     def maxima(self) -> tuple[np.ndarray, np.ndarray]:
         """Exact per-joint max |velocity| and |acceleration| over the whole trajectory, (J,) each."""
         dv, da = shape_extrema(self.coeffs)  # (3, J)
         t = self.durations[:, None]
         return (dv / t).max(axis=0), (da / t**2).max(axis=0)
+
+
+def sample_at_rate(traj, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(times, q, qd, qdd) of any trajectory (``duration``, ``sample``) at ``rate_hz``, t = 0 and t = T included."""
+    if not rate_hz > 0:
+        raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+    n = int(np.ceil(traj.duration * rate_hz)) + 1
+    times = np.linspace(0.0, traj.duration, max(n, 2))
+    return (times, *traj.sample(times))
 
 
 def _piece_bernstein_matrix(pieces: int, n: int = 5) -> np.ndarray:
