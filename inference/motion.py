@@ -31,11 +31,14 @@ import numpy as np
 from .kinematics import UR5, IKError, choose_nearest, rot_z
 from .planner.constraints import check
 from .planner.planner import Planner, PlanningError
-from .planner.retime import retime_checked
+from .planner.retime import Retimed, retime_checked
+from .planner.trajectory353 import Trajectory
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # half turn about the TCP z axis
 # release points in the box (world x, y in units of ``slot_pitch_m`` from its centre): the corners first, so
 # drugs do not pile up on one spot; the ninth and later drugs go on top of the first ones
+# the open fingers' reach around the TCP (half the 85 mm stroke plus a finger), for ``fingers_clear``
+APPROACH_REACH_M = 0.055
 PLACE_SLOTS = np.array([(-1, -1), (1, 1), (-1, 1), (1, -1), (0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], float)
 
 
@@ -80,12 +83,17 @@ class MotionParams:
     # not in the paper: fly each planned 3-5-3 path along its time-optimal time law (``planner.retime``,
     # TOPP-RA on a grid, certified limits); False = the 3-5-3's own timing (the paper's)
     time_optimal: bool = False
-    # with time_optimal: the TCP speed cap (m/s) on the first and last segment of each motion, where the fingers
-    # are among the drugs (lift-off, descent, set-down into the box); 0 = the full cap throughout
+    # with time_optimal: the TCP speed cap (m/s) on the first and last segment of each motion whose end is over
+    # the tray or the box (``among_drugs``: lift-off, descent, set-down into the box; not the push's park pose
+    # beside the tray); 0 = the full cap throughout
     end_speed_m_s: float = 0.0
     # > 0: the set-down into the box is a guarded move: where the TCP lags its reference by this much (the fingers
     # or the drug met the drugs already in the box) the arm stops and releases there; 0 = the tracking fault
     set_down_guard_m: float = 0.0
+    # > 1, with time_optimal: also try each motion's 3-5-3 path with its end segment times scaled by this (a
+    # flatter path through the same waypoints; ``MotionPlanner.plan``), taken where it is faster and clears the
+    # rims and the pile (``fingers_clear``); 1 = the planner's own path only
+    shape_end_ratio: float = 1.0
 
     @classmethod
     def from_config(cls, cfg) -> MotionParams:
@@ -200,21 +208,69 @@ class MotionPlanner:
             np.concatenate(sols), reference, self.limits.position_min, self.limits.position_max
         )
 
-    def plan(self, waypoints: np.ndarray, what: str, retime: bool = True) -> tuple[object, float]:
+    def plan(self, waypoints: np.ndarray, what: str, retime: bool = True, accept=None) -> tuple[object, float]:
         """The planner's trajectory through (4, 6) waypoints, re-checked exactly (with ``time_optimal`` and
-        ``retime``: its path retimed, ``planner.retime``); (trajectory, wall s)."""
+        ``retime``: its path retimed, ``planner.retime``); (trajectory, wall s).
+
+        With ``time_optimal`` and ``shape_end_ratio`` != 1 a second path through the same waypoints is tried: the
+        3-5-3 with its first and last segment times scaled by that ratio. The segment times fix the path's shape
+        (the retiming then replaces its time law), and longer end segments enter the quintic slower, so its bulge
+        flattens. The faster of the two is taken when the flattened one passes ``accept(trajectory)`` (the
+        caller's clearance check; without one it is not tried)."""
         import time
 
         t0 = time.perf_counter()
         traj = self.planner.plan(waypoints)
         if self.p.time_optimal and retime:
-            traj, report = retime_checked(traj, self.limits, self.planner.tcp, end_speed=self.p.end_speed_m_s)
+            v = self.p.end_speed_m_s or None
+            ends = tuple(v if self.among_drugs(q) else None for q in (waypoints[0], waypoints[-1]))
+            traj, report = retime_checked(traj, self.limits, self.planner.tcp, end_speed=ends)
+            k = self.p.shape_end_ratio
+            if accept is not None and k != 1.0 and isinstance(traj, Retimed):
+                d = np.diff(traj.path.knots) * np.array([k, 1.0, k])
+                flat, flat_report = retime_checked(
+                    Trajectory.from_durations(d, waypoints), self.limits, self.planner.tcp, end_speed=ends
+                )
+                if flat_report.ok and (flat.duration < traj.duration or not report.ok) and accept(flat):
+                    traj, report = flat, flat_report
         else:
             report = check(traj, self.limits, self.planner.tcp)
         wall = time.perf_counter() - t0
         if not report.ok:
             raise PlanningError(f"{what}: the planned trajectory fails the exact check: {report.violations}")
         return traj, wall
+
+    def fingers_clear(self, traj, reach_m: float, goal_w: np.ndarray | None = None, n: int = 96) -> bool:
+        """The clearance check of a flattened path (``plan(accept=...)``): the finger tips (``tip_clearance_m``
+        below the TCP, ``reach_m`` around it) keep ``rim_clearance_m`` above the tray wall and the box rim
+        wherever they are not wholly over the one or the other inner floor; with ``goal_w`` (an approach's
+        grasp pose), over the tray the TCP stays at least at the pre-grasp height (``approach_m`` above the
+        goal) until it is within ``reach_m`` of the goal's vertical. False when the footprints are unknown."""
+        if self.tray_half is None or self.box_half is None:
+            return False
+        t = np.linspace(0.0, traj.duration, n)
+        P = (self.T_world_base @ self.kin.forward(traj.sample(t)[0]))[:, :3, 3]
+        in_tray = np.all(np.abs(P[:, :2]) <= self.tray_half - reach_m, axis=1)
+        in_box = np.all(np.abs((P[:, :2] - self.box_place_world[:2]) @ self.box_R) <= self.box_half - reach_m, axis=1)
+        over = ~(in_tray | in_box)
+        top = max(self.tray_rim_z, self.box_rim_z) + self.p.rim_clearance_m
+        if not np.all(P[over, 2] - self.p.tip_clearance_m >= top):
+            return False
+        if goal_w is None:
+            return True
+        g = np.asarray(goal_w, dtype=float)[:3, 3]
+        over_tray = np.all(np.abs(P[:, :2]) <= self.tray_half + reach_m, axis=1)
+        away = over_tray & (np.linalg.norm(P[:, :2] - g[:2], axis=1) > reach_m)
+        return bool(np.all(P[away, 2] >= g[2] + self.p.approach_m - 1e-3))
+
+    def among_drugs(self, q, margin_m: float = 0.02) -> bool:
+        """Is the TCP at ``q`` over the tray's or the box's inner floor (``margin_m`` beyond it), where the
+        fingers may be among the drugs? True when either footprint is unknown."""
+        if self.tray_half is None or self.box_half is None:
+            return True
+        p = (self.T_world_base @ self.kin.forward(np.asarray(q, dtype=float)))[:2, 3]
+        in_box = self.box_R.T @ (p - self.box_place_world[:2])
+        return bool(np.all(np.abs(p) <= self.tray_half + margin_m) or np.all(np.abs(in_box) <= self.box_half + margin_m))
 
     def _line(self, T_from: np.ndarray, T_to: np.ndarray, q_from) -> np.ndarray:
         """Four joint waypoints on the straight TCP line T_from -> T_to (positions at 0, 1/3, 2/3, 1)."""
@@ -286,10 +342,13 @@ class MotionPlanner:
             q_set = self.ik(knots_b[1], q_lift)
             q_place = self.ik(place_b, q_set)
             q_knots = np.stack([q_grasp, q_lift, q_set, q_place])
-            plan = self.plan(q_knots, "transfer")
-            ok = (not known or self._drug_clears_rims(plan[0], hang, reach)) and (
-                self._rise(plan[0]) - g_w[2, 3] >= self.p.min_rise_m
-            )
+            def clears(tr, hang=hang, reach=reach) -> bool:
+                return (not known or self._drug_clears_rims(tr, hang, reach)) and (
+                    self._rise(tr) - g_w[2, 3] >= self.p.min_rise_m
+                )
+
+            plan = self.plan(q_knots, "transfer", accept=clears if known else None)
+            ok = clears(plan[0])
             plans.append((ok, plan, q_knots, knots_b))
         _, transfer, q_transfer, (lift_b, set_b) = min(
             (c for c in plans if c[0]), key=lambda c: c[1][0].duration, default=plans[-1]
@@ -304,7 +363,8 @@ class MotionPlanner:
         }
         trajs, walls = {}, {}
         for name, q in wp.items():
-            trajs[name], walls[name] = transfer if name == "transfer" else self.plan(q, name)
+            accept = (lambda tr: self.fingers_clear(tr, APPROACH_REACH_M, g_w)) if name == "approach" else None
+            trajs[name], walls[name] = transfer if name == "transfer" else self.plan(q, name, accept=accept)
         return PickPlan(
             trajs["approach"],
             trajs["transfer"],

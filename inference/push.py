@@ -9,11 +9,14 @@ The action: the closed fingers are lowered onto the drug's top at its most inter
 ``press_m`` into it (the position-controlled arm then pushes down with a few tens of newtons; the pad /
 finger friction of 1.0 against the drug's 0.5 on the tray floor carries it along), dragged ``distance_m``
 horizontally away from the walls that block it (or from its nearest neighbour when no wall is near), and
-lifted back to the capture pose out of the camera's view. Then the loop re-perceives.
+lifted back out of the camera's view of the tray: to the park pose beside the tray (``park_y_m``, on the robot's
+side; not in the paper), or with ``park_y_m`` 0 to the capture pose above the box. Then the loop re-perceives,
+and the next approach starts from there.
 
 Three trajectories, each through the exact limit check of ``MotionPlanner.plan`` (joints, velocity,
 acceleration, the 250 mm/s TCP cap): approach (``MotionPlanner.approach_waypoints``), drag (a straight TCP
-line) and back (lift, then the 3-5-3 to the start pose).
+line) and back (lift, then the 3-5-3 to the park or the start pose). Retimed (``pipeline.motion.time_optimal``),
+the back's end at the park pose flies at the full TCP cap: no drug is near it (``MotionPlanner.among_drugs``).
 """
 
 from __future__ import annotations
@@ -43,6 +46,11 @@ class PushParams:
     finger_half_m: float = 0.02  # half the closed fingers' footprint (20 x 20 mm) plus 10 mm
     wall_zone_m: float = 0.05  # walls nearer than this to the drug's footprint set the direction
     lift_m: float = 0.04  # straight up after the drag
+    # not in the paper: back to a park pose beside the tray, TCP at this world y (the robot's side of the tray,
+    # out of the camera's view of the tray floor), at the drag end's x and ``park_height_m`` above the floor, for
+    # the next capture: nearer than the place pose above the box; 0 = back to the start pose (above the box)
+    park_y_m: float = 0.0
+    park_height_m: float = 0.10
     max_per_episode: int = 10
     max_per_target: int = 2  # pushes of one drug before it counts as impossible
     min_move_m: float = 0.01  # the push "moved" the drug when its centre moved this far (judged by the sim)
@@ -158,9 +166,17 @@ def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -
     return None
 
 
+def park_position(motion, end_world, params: PushParams) -> np.ndarray:
+    """The TCP position (world) of the park pose after a drag that ended at ``end_world``: its x within the
+    tray's x range, y = ``park_y_m``, ``park_height_m`` above the tray floor."""
+    half_x = np.inf if motion.tray_half is None else float(motion.tray_half[0])
+    return np.array([float(np.clip(end_world[0], -half_x, half_x)), params.park_y_m,
+                     motion.floor_z + params.park_height_m])
+
+
 def plan_push(motion, q_start, action: PushAction, params: PushParams, yaw_rad: float) -> PushPlan:
-    """Approach (closed fingers onto the press point), drag, and back to ``q_start``; each trajectory through
-    the exact check. Raises IKError / PlanningError."""
+    """Approach (closed fingers onto the press point), drag, and back to ``q_start`` (or to the park pose,
+    ``park_y_m``); each trajectory through the exact check. Raises IKError / PlanningError."""
     R = tcp_rotation(yaw_rad)
     press_w = pose(action.contact_world + [0.0, 0.0, params.tip_below_tcp_m - params.press_m], R)
     end_w = press_w.copy()
@@ -171,19 +187,27 @@ def plan_push(motion, q_start, action: PushAction, params: PushParams, yaw_rad: 
     up = motion.T_base_world[:3, :3] @ np.array([0.0, 0.0, 1.0])
     lift_b = end_b.copy()
     lift_b[:3, 3] += up * params.lift_m
-    start_b = motion.kin.forward(np.asarray(q_start, float))
-    above_b = start_b.copy()
-    above_b[:3, 3] += up * max(motion.p.approach_rise_m, 0.02)
     q_lift = motion.ik(lift_b, q_drag[-1])
+    if params.park_y_m:
+        park_w = pose(park_position(motion, end_w[:3, 3], params), R)
+        back_b = motion.to_base(park_w)
+    else:
+        back_b = motion.kin.forward(np.asarray(q_start, float))
+    above_b = back_b.copy()
+    above_b[:3, 3] += up * max(motion.p.approach_rise_m, 0.02)
     q_above = motion.ik(above_b, q_lift)
+    q_back = motion.ik(back_b, q_above) if params.park_y_m else np.asarray(q_start, float)
     wp = {
         "push_approach": q_approach,
         "drag": q_drag,
-        "push_back": np.stack([q_drag[-1], q_lift, q_above, np.asarray(q_start, float)]),
+        "push_back": np.stack([q_drag[-1], q_lift, q_above, q_back]),
     }
     trajs, walls = {}, {}
+    reach = params.finger_half_m
+    accept = {"push_approach": lambda tr: motion.fingers_clear(tr, reach, press_w),
+              "push_back": lambda tr: motion.fingers_clear(tr, reach)}
     for name, q in wp.items():  # the drag presses on a drug: it keeps the 3-5-3's own, gentler timing
-        trajs[name], walls[name] = motion.plan(q, name, retime=name != "drag")
+        trajs[name], walls[name] = motion.plan(q, name, retime=name != "drag", accept=accept.get(name))
     return PushPlan(trajs["push_approach"], trajs["drag"], trajs["push_back"], wp, walls,
                     {k: float(t.duration) for k, t in trajs.items()})
 
@@ -242,7 +266,8 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
             wp = plan.waypoints[name].copy()
             wp[0] = robot.state().q
             try:
-                traj, plan.plan_wall_s[name] = motion.plan(wp, name)
+                traj, plan.plan_wall_s[name] = motion.plan(
+                    wp, name, accept=lambda tr: motion.fingers_clear(tr, params.finger_half_m))
             except PlanningError as err:
                 a.cause, a.detail = "push_plan_infeasible", a.detail + f"; {err}"
                 runner._recover(rec)
@@ -260,4 +285,4 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
             a.success = moved >= params.min_move_m
             a.cause = "" if a.success else "push_no_move"
     return True
-__all__ = ["PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "plan_push"]
+__all__ = ["PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "park_position", "plan_push"]

@@ -106,3 +106,19 @@ def test_end_speed_slows_only_the_first_and_last_segment():
         assert tcp.speed_fn(q, qd).max() <= 0.1 * (1 + 1e-2)  # between grid points within the grid's error
     q, qd, _ = gentle.sample(np.linspace(k[1], k[2], 2001))
     assert tcp.speed_fn(q, qd).max() > 0.2  # the middle still flies near the 250 mm/s cap
+
+
+def test_end_speed_pair_caps_each_end_on_its_own():
+    """(first, last): the motion into a park pose beside the tray keeps the slow lift-off off the drug and
+    flies its end at the full cap."""
+    path, limits, tcp = _pick_path(2)
+    both, _ = retime_checked(path, limits, tcp, end_speed=0.1)
+    first_only, report = retime_checked(path, limits, tcp, end_speed=(0.1, None))
+    assert report.ok and first_only.duration < both.duration
+    k = first_only.knots
+    q, qd, _ = first_only.sample(np.linspace(0.0, k[1], 2001))
+    assert tcp.speed_fn(q, qd).max() <= 0.1 * (1 + 1e-2)
+    q, qd, _ = first_only.sample(np.linspace(k[2], k[3], 2001))
+    assert tcp.speed_fn(q, qd).max() > 0.1 * 1.2
+    same, _ = retime_checked(path, limits, tcp, end_speed=(0.1, 0.1))
+    np.testing.assert_allclose(same.t, both.t)

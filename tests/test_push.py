@@ -47,7 +47,16 @@ def test_push_drags_a_wall_bound_box_away_from_the_wall():
     plan = plan_push(pipe.motion, cell.state().q, act, params, pipe.reference_yaw())
     for name in ("push_approach", "drag", "push_back"):
         assert plan.durations[name] > 0
-    np.testing.assert_allclose(plan.waypoints["push_back"][-1], cell.state().q)  # back where it started
+    # back to the park pose beside the tray (pipeline.push.park_y_m), at the drag end's x, not to the start
+    T_back = pipe.motion.T_world_base @ pipe.motion.kin.forward(plan.waypoints["push_back"][-1])
+    end_x = act.contact_world[0] + act.direction[0] * act.distance_m
+    np.testing.assert_allclose(T_back[:3, 3], [end_x, params.park_y_m, params.park_height_m], atol=1e-6)
+    assert params.park_y_m < -WALL_Y
+    assert not pipe.motion.among_drugs(plan.waypoints["push_back"][-1])
+    assert pipe.motion.among_drugs(plan.waypoints["drag"][-1])
+    home = PushParams.from_config({**cfg.pipeline.push, "park_y_m": 0.0})  # 0: back where it started
+    plan = plan_push(pipe.motion, cell.state().q, act, home, pipe.reference_yaw())
+    np.testing.assert_allclose(plan.waypoints["push_back"][-1], cell.state().q)
     assert choose_push(p, pipe.tray_size_m, params, tries={1: params.max_per_target}) is None
     with pytest.raises(ConfigError, match="pipeline.push"):
         PushParams.from_config({"distanse_m": 0.05})
@@ -112,7 +121,42 @@ def test_push_frees_a_box_on_the_mujoco_cell():
         assert execute_push(runner, a, EpisodeRecorder(None), p, {})
         assert a.success and a.cause == "", a.detail
         assert y0 - cell.drug_positions()[0, 1] > 0.03  # off the wall
-        target, _ = pipe.choose_target(pipe.perceive())  # now it has a collision-free grasp
+        assert not pipe.motion.among_drugs(cell.robot.state().q)  # at the park pose beside the tray
+        target, _ = pipe.choose_target(pipe.perceive())  # seen from there: now it has a collision-free grasp
         assert target.instance.group_id == 1
+    finally:
+        cell.close()
+
+
+def test_the_park_pose_leaves_the_tray_floor_in_view():
+    """A push ends at the park pose (``pipeline.push.park_y_m``) and the next capture happens there: wherever
+    along the tray and at whatever yaw, the arm (open fingers) covers no pixel of the tray floor."""
+    pytest.importorskip("mujoco")
+    from inference.grasp_pose import tcp_rotation, world_to_pixel
+    from inference.kinematics import pose
+    from inference.push import park_position
+    from inference.sim.cell import SimCell
+
+    cfg = load_config(["perception=oracle", "record=false", "+cell.randomize_look=false"])
+    cell = SimCell.from_config(cfg)
+    try:
+        cell.reset(0, n_drugs=1)
+        m = build_pipeline(cfg, cell, cell.layout).motion
+        params = PushParams.from_config(cfg.pipeline.push)
+        frame = cell.camera.capture()
+        sx, sy = cell.params.tray_size_m
+        px = [world_to_pixel([x, y, 0.0], frame.K, frame.T_world_cam) for x in (-sx / 2, sx / 2) for y in (-sy / 2, sy / 2)]
+        (u0, v0), (u1, v1) = np.min(px, axis=0), np.max(px, axis=0)
+        robot_geoms = np.flatnonzero(cell.robot._is_robot)
+        assert cell.robot.state().gripper_opening_m > 0.08  # the fingers open: their widest footprint
+        for x in (-0.3, -0.1, 0.1, 0.3):  # beyond the tray's x range too: the park pose clips to it
+            for yaw in (-1.2, 0.0, 1.2):
+                T = pose(park_position(m, [x, 0.0, 0.0], params), tcp_rotation(yaw))
+                q = m.ik(m.to_base(T), cell.layout.home)
+                assert not m.among_drugs(q)
+                cell.robot.set_joints_now(q)
+                geom_map, _ = cell.renderer.segment_depth(cell.data)
+                on_floor = np.isin(geom_map[int(v0) : int(v1), int(u0) : int(u1)], robot_geoms)
+                assert not on_floor.any(), f"the arm at the park pose (x {x}, yaw {yaw}) covers the tray floor"
     finally:
         cell.close()

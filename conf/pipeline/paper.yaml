@@ -61,14 +61,21 @@ motion:                       # heights chosen by measurement (issue 10: outputs
                               # (inference/planner/retime.py, TOPP-RA, certified limits); false = the 3-5-3's timing
   set_down_guard_m: 0.005     # the set-down into the box stops on contact (TCP lag > 5 mm: the fingers or the drug
                               # met the drugs already there) and releases there; 0 = a tracking fault
-  end_speed_m_s: 0.10         # with time_optimal: TCP cap on each motion's first / last segment, where the fingers
-                              # are among the drugs (0 = the 250 mm/s cap throughout)
+  end_speed_m_s: 0.10         # with time_optimal: TCP cap on each motion's first / last segment where it ends over
+                              # the tray or the box, among the drugs (0 = the 250 mm/s cap throughout)
+  shape_end_ratio: 1.0        # with time_optimal: also try each 3-5-3 path with its end segment times x this (a
+                              # flatter path through the same waypoints), taken where faster and clear of the rims
+                              # and the pile (MotionPlanner.fingers_clear); 1 = the planner's own path only
 push:                         # inference/push.py: press-and-drag a drug that offers no grasp (a wall, a neighbour)
   enabled: true
   distance_m: 0.05            # drag length (shorter where the closed fingers would reach a wall)
   press_m: 0.005              # finger tips below the top seen in the (noisy) depth
   wall_zone_m: 0.05           # walls this near the drug's footprint set the drag direction
   lift_m: 0.04
+  park_y_m: -0.22             # not in the paper: back to a park pose beside the tray (world y, the robot's side;
+                              # the arm off the tray floor in the camera view, tests/test_push.py) for the next
+                              # capture, not to the box: 2.4 s less a push with the next approach; 0 = the box
+  park_height_m: 0.10         # the park pose's TCP above the tray floor
   max_per_episode: 10
   max_per_target: 2
 models:

@@ -154,12 +154,13 @@ def retime(
     tcp: TcpSpeed | None = None,
     intervals: int = 240,
     margin: float = 0.02,
-    end_speed: float | None = None,
+    end_speed: float | tuple[float | None, float | None] | None = None,
 ) -> Retimed:
     """The time-optimal time law along ``path`` (planned ``margin`` inside the limits; the certified check of
     ``check_retimed`` then slows it down uniformly in the rare case a bound still exceeds a limit).
     ``end_speed`` (m/s, needs ``tcp``): a lower TCP speed on the first and the last segment, where the fingers
-    are among the drugs (lift-off, descent, set-down into the box)."""
+    are among the drugs (lift-off, descent, set-down into the box); a pair (first, last) caps each end on its
+    own (None or 0: that end at the full cap)."""
     s, knot_index = _grid(path.knots, intervals)
     n = s.size - 1
     ds = np.diff(s)
@@ -169,9 +170,11 @@ def retime(
         x_max = np.min((vmax / np.abs(dq)) ** 2, axis=1)
         if tcp is not None:
             cap = np.full(s.size, tcp.cap * (1 - margin))
-            if end_speed:
-                ends = (np.arange(s.size) <= knot_index[1]) | (np.arange(s.size) >= knot_index[2])
-                cap[ends] = np.minimum(cap[ends], end_speed)
+            first, last = end_speed if isinstance(end_speed, tuple | list) else (end_speed, end_speed)
+            grid = np.arange(s.size)
+            for speed, end in ((first, grid <= knot_index[1]), (last, grid >= knot_index[2])):
+                if speed:
+                    cap[end] = np.minimum(cap[end], speed)
             x_max = np.minimum(x_max, (cap / tcp.speed_fn(q, dq)) ** 2)
     x_max[[0, -1]] = 0.0  # at rest at both ends
     # joint acceleration dq u + ddq x within ±amax at both ends of interval i, in the variables (u_i, x_i)
@@ -224,7 +227,7 @@ def retime_checked(
     tcp: TcpSpeed | None = None,
     intervals: int = 240,
     margin: float = 0.02,
-    end_speed: float | None = None,
+    end_speed: float | tuple[float | None, float | None] | None = None,
 ) -> tuple[Retimed | Trajectory, Feasibility]:
     """``retime`` followed by ``check_retimed``; slowed down uniformly (at most twice) until the check passes.
     A path that does not move (a hold: equal waypoints) is returned as it is, with its own exact check."""
