@@ -29,7 +29,7 @@ from dataclasses import asdict
 import numpy as np
 
 from .episode_records import Attempt, EpisodeResult, classify
-from .grasp_pose import GraspPoseError
+from .grasp_pose import GraspPoseError, pile_top_z
 from .kinematics import IKError
 from .motion import TimeWindow
 from .orders import Order
@@ -137,7 +137,10 @@ class EpisodeRunner:
             spec = self.pipe.selector.specs.get(a.target_class or "")
             size = max(spec.size_mm) / 1000 if spec is not None else None
             slot = len(self.cell.objects_in_box())
-            plan = self.motion.pick(self.robot.state().q, T_grasp, drug_size_m=size, slot=slot)
+            tray = self.pipe.tray_size_m
+            pile = None if tray is None or target.instance is None else pile_top_z(
+                p.frame, np.asarray(tray, float) / 2, target.instance.mask)
+            plan = self.motion.pick(self.robot.state().q, T_grasp, drug_size_m=size, slot=slot, pile_top_z=pile)
             if self.faults is not None and self.faults.fire("plan"):
                 raise PlanningError("planner: fault injected (faults.plan)")
         finally:

@@ -368,6 +368,24 @@ def footprint_world(mask: np.ndarray, depth_m: np.ndarray, K, T_world_cam, step:
     return (T[:3, :3] @ p_cam).T + T[:3, 3]
 
 
+def pile_top_z(frame, tray_half, exclude_mask: np.ndarray | None = None, percentile: float = 99.5,
+               step: int = 2, grow_px: int = 6) -> float | None:
+    """The top of the pile (world z): the ``percentile`` of the depth's world heights over the tray's inner
+    floor (``tray_half``, world x-y around the origin), without ``exclude_mask`` (the target, grown ``grow_px``
+    for its side faces seen in perspective). A flatter path through the tray is judged against it
+    (``MotionPlanner.fingers_clear``). None: no valid depth over the floor."""
+    import cv2
+
+    keep = np.ones(frame.depth_m.shape, bool)
+    if exclude_mask is not None:
+        grown = cv2.dilate(exclude_mask.astype(np.uint8), np.ones((2 * grow_px + 1,) * 2, np.uint8)) > 0
+        keep &= ~grown
+    pts = footprint_world(keep, frame.depth_m, frame.K, frame.T_world_cam, step=step)
+    half = np.asarray(tray_half, float)
+    pts = pts[np.all(np.abs(pts[:, :2]) <= half, axis=1)] if len(pts) else pts
+    return float(np.percentile(pts[:, 2], percentile)) if len(pts) else None
+
+
 def top_tilt_deg(mask: np.ndarray, depth_m: np.ndarray, K, T_world_cam, erode_px: int = 4) -> float | None:
     """Tilt of the drug's top from horizontal [deg]: a plane fit z = a x + b y + c to the world points of the
     mask's interior (eroded ``erode_px``, so the side faces seen in perspective drop out). About 0 for a box

@@ -92,7 +92,8 @@ class MotionParams:
     set_down_guard_m: float = 0.0
     # > 1, with time_optimal: also try each motion's 3-5-3 path with its end segment times scaled by this (a
     # flatter path through the same waypoints; ``MotionPlanner.plan``), taken where it is faster and clears the
-    # rims and the pile (``fingers_clear``); 1 = the planner's own path only
+    # rims and the pile seen in the depth (``fingers_clear``, ``grasp_pose.pile_top_z``); 1 = the planner's own
+    # path only
     shape_end_ratio: float = 1.0
 
     @classmethod
@@ -240,28 +241,25 @@ class MotionPlanner:
             raise PlanningError(f"{what}: the planned trajectory fails the exact check: {report.violations}")
         return traj, wall
 
-    def fingers_clear(self, traj, reach_m: float, goal_w: np.ndarray | None = None, n: int = 96) -> bool:
-        """The clearance check of a flattened path (``plan(accept=...)``): the finger tips (``tip_clearance_m``
-        below the TCP, ``reach_m`` around it) keep ``rim_clearance_m`` above the tray wall and the box rim
-        wherever they are not wholly over the one or the other inner floor; with ``goal_w`` (an approach's
-        grasp pose), over the tray the TCP stays at least at the pre-grasp height (``approach_m`` above the
-        goal) until it is within ``reach_m`` of the goal's vertical. False when the footprints are unknown."""
+    def fingers_clear(self, traj, reach_m: float, pile_top_z: float, hang_m: float | None = None,
+                      n: int = 96) -> bool:
+        """The clearance check of a flattened path (``plan(accept=...)``): outside the vertical columns at its
+        two ends (``reach_m`` around the start's and the end's TCP, where the lift-off / rise and the descent /
+        set-down run), the lowest point carried -- the finger tips (``tip_clearance_m`` below the TCP) or a
+        drug hanging ``hang_m`` below it -- keeps ``rim_clearance_m`` above the tray wall and the box rim, and
+        above ``pile_top_z`` (``grasp_pose.pile_top_z``) over the tray. The drugs in the box are not seen, so
+        the path does not go lower than the rim over the box either. False when the footprints are unknown."""
         if self.tray_half is None or self.box_half is None:
             return False
         t = np.linspace(0.0, traj.duration, n)
         P = (self.T_world_base @ self.kin.forward(traj.sample(t)[0]))[:, :3, 3]
-        in_tray = np.all(np.abs(P[:, :2]) <= self.tray_half - reach_m, axis=1)
-        in_box = np.all(np.abs((P[:, :2] - self.box_place_world[:2]) @ self.box_R) <= self.box_half - reach_m, axis=1)
-        over = ~(in_tray | in_box)
-        top = max(self.tray_rim_z, self.box_rim_z) + self.p.rim_clearance_m
-        if not np.all(P[over, 2] - self.p.tip_clearance_m >= top):
-            return False
-        if goal_w is None:
-            return True
-        g = np.asarray(goal_w, dtype=float)[:3, 3]
+        low = P[:, 2] - (self.p.tip_clearance_m if hang_m is None else hang_m)
+        ends = P[[0, -1], :2]
+        free = np.min(np.linalg.norm(P[:, None, :2] - ends[None], axis=2), axis=1) > reach_m
+        floor = np.full(n, max(self.tray_rim_z, self.box_rim_z))
         over_tray = np.all(np.abs(P[:, :2]) <= self.tray_half + reach_m, axis=1)
-        away = over_tray & (np.linalg.norm(P[:, :2] - g[:2], axis=1) > reach_m)
-        return bool(np.all(P[away, 2] >= g[2] + self.p.approach_m - 1e-3))
+        floor[over_tray] = np.maximum(floor[over_tray], pile_top_z)
+        return bool(np.all(low[free] >= floor[free] + self.p.rim_clearance_m))
 
     def among_drugs(self, q, margin_m: float = 0.02) -> bool:
         """Is the TCP at ``q`` over the tray's or the box's inner floor (``margin_m`` beyond it), where the
@@ -303,11 +301,13 @@ class MotionPlanner:
 
     # -- plans --------------------------------------------------------------------------------------
     def pick(
-        self, q_start, T_world_grasp: np.ndarray, drug_size_m: float | None = None, slot: int = 0
+        self, q_start, T_world_grasp: np.ndarray, drug_size_m: float | None = None, slot: int = 0,
+        pile_top_z: float | None = None,
     ) -> PickPlan:
         """Approach, transfer and retreat for a grasp pose (world, TCP top-down); ``drug_size_m``: the drug's
-        largest dimension (how far it can hang below the TCP); ``slot``: where in the box (``PLACE_SLOTS``).
-        Raises IKError / PlanningError."""
+        largest dimension (how far it can hang below the TCP); ``slot``: where in the box (``PLACE_SLOTS``);
+        ``pile_top_z``: the top of the rest of the pile (``grasp_pose.pile_top_z``), without which the
+        flattened paths (``shape_end_ratio``) are not tried. Raises IKError / PlanningError."""
         q_start = np.asarray(q_start, dtype=float)
         up = lambda T, dz: T @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -dz], [0, 0, 0, 1.0]])  # noqa: E731
         # TCP z points down, so "up" in the world is -z of the TCP for a top-down pose
@@ -347,7 +347,10 @@ class MotionPlanner:
                     self._rise(tr) - g_w[2, 3] >= self.p.min_rise_m
                 )
 
-            plan = self.plan(q_knots, "transfer", accept=clears if known else None)
+            def flat_ok(tr, hang=hang, reach=reach, clears=clears) -> bool:
+                return clears(tr) and self.fingers_clear(tr, reach, pile_top_z, hang_m=hang)
+
+            plan = self.plan(q_knots, "transfer", accept=flat_ok if known and pile_top_z is not None else None)
             ok = clears(plan[0])
             plans.append((ok, plan, q_knots, knots_b))
         _, transfer, q_transfer, (lift_b, set_b) = min(
@@ -363,7 +366,9 @@ class MotionPlanner:
         }
         trajs, walls = {}, {}
         for name, q in wp.items():
-            accept = (lambda tr: self.fingers_clear(tr, APPROACH_REACH_M, g_w)) if name == "approach" else None
+            accept = None
+            if name == "approach" and pile_top_z is not None:
+                accept = lambda tr: self.fingers_clear(tr, APPROACH_REACH_M, pile_top_z)  # noqa: E731
             trajs[name], walls[name] = transfer if name == "transfer" else self.plan(q, name, accept=accept)
         return PickPlan(
             trajs["approach"],

@@ -26,7 +26,14 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .grasp_pose import GraspPoseError, footprint_world, pixel_to_world, robust_depth, tcp_rotation
+from .grasp_pose import (
+    GraspPoseError,
+    footprint_world,
+    pile_top_z,
+    pixel_to_world,
+    robust_depth,
+    tcp_rotation,
+)
 from .kinematics import pose
 from .motion import TimeWindow
 
@@ -174,9 +181,11 @@ def park_position(motion, end_world, params: PushParams) -> np.ndarray:
                      motion.floor_z + params.park_height_m])
 
 
-def plan_push(motion, q_start, action: PushAction, params: PushParams, yaw_rad: float) -> PushPlan:
+def plan_push(motion, q_start, action: PushAction, params: PushParams, yaw_rad: float,
+              pile_z: float | None = None) -> PushPlan:
     """Approach (closed fingers onto the press point), drag, and back to ``q_start`` (or to the park pose,
-    ``park_y_m``); each trajectory through the exact check. Raises IKError / PlanningError."""
+    ``park_y_m``); each trajectory through the exact check; with ``pile_z`` (the top of the rest of the pile,
+    ``grasp_pose.pile_top_z``) the flattened paths of ``motion.shape_end_ratio`` are tried. Raises IKError / PlanningError."""
     R = tcp_rotation(yaw_rad)
     press_w = pose(action.contact_world + [0.0, 0.0, params.tip_below_tcp_m - params.press_m], R)
     end_w = press_w.copy()
@@ -203,9 +212,8 @@ def plan_push(motion, q_start, action: PushAction, params: PushParams, yaw_rad: 
         "push_back": np.stack([q_drag[-1], q_lift, q_above, q_back]),
     }
     trajs, walls = {}, {}
-    reach = params.finger_half_m
-    accept = {"push_approach": lambda tr: motion.fingers_clear(tr, reach, press_w),
-              "push_back": lambda tr: motion.fingers_clear(tr, reach)}
+    accept = {} if pile_z is None else dict.fromkeys(
+        ("push_approach", "push_back"), lambda tr: motion.fingers_clear(tr, params.finger_half_m, pile_z))
     for name, q in wp.items():  # the drag presses on a drug: it keeps the 3-5-3's own, gentler timing
         trajs[name], walls[name] = motion.plan(q, name, retime=name != "drag", accept=accept.get(name))
     return PushPlan(trajs["push_approach"], trajs["drag"], trajs["push_back"], wp, walls,
@@ -233,7 +241,10 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
         tries[action.group_id] = tries.get(action.group_id, 0) + 1
     robot, motion = runner.robot, runner.motion
     try:
-        plan = plan_push(motion, robot.state().q, action, params, runner.pipe.reference_yaw())
+        inst = perception.instances[action.index]
+        tray = runner.pipe.tray_size_m
+        pile = None if tray is None else pile_top_z(perception.frame, np.asarray(tray, float) / 2, inst.mask)
+        plan = plan_push(motion, robot.state().q, action, params, runner.pipe.reference_yaw(), pile)
     except (IKError, PlanningError) as err:
         a.cause = "push_" + ("ik_failure" if isinstance(err, IKError) else "plan_infeasible")
         a.detail += f"; {err}"
@@ -266,8 +277,8 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
             wp = plan.waypoints[name].copy()
             wp[0] = robot.state().q
             try:
-                traj, plan.plan_wall_s[name] = motion.plan(
-                    wp, name, accept=lambda tr: motion.fingers_clear(tr, params.finger_half_m))
+                accept = None if pile is None else (lambda tr: motion.fingers_clear(tr, params.finger_half_m, pile))
+                traj, plan.plan_wall_s[name] = motion.plan(wp, name, accept=accept)
             except PlanningError as err:
                 a.cause, a.detail = "push_plan_infeasible", a.detail + f"; {err}"
                 runner._recover(rec)

@@ -97,27 +97,34 @@ def test_time_optimal_pick_flies_the_same_paths_faster_within_the_limits(setup):
     assert fast.retreat.duration == paper.retreat.duration  # a hold (retreat_m = 0) stays a hold
 
 def test_flattened_paths_are_faster_and_keep_the_fingers_clear(setup):
-    """``motion.shape_end_ratio``: the 3-5-3 through the same waypoints with longer end segments bulges less; a
-    pick takes it where it is faster and passes the clearance checks (the descent onto the drug stays vertical),
-    and a path whose fingers cross the walls below the rims fails ``fingers_clear``."""
+    """``motion.shape_end_ratio``: the 3-5-3 through the same waypoints with longer end segments bulges less. A
+    pick takes it where it is faster and its fingers (or the hanging drug) clear the rims and the rest of the
+    pile (``grasp_pose.pile_top_z``); the descent onto the drug stays vertical. Without the pile's height the
+    planner's own path is kept, and a pile higher than the flattened path keeps it too."""
     import dataclasses
 
+    from inference.grasp_pose import pile_top_z
     from inference.kinematics import pose, top_down
     from inference.motion import APPROACH_REACH_M
 
     cell, pipe = setup
     m = pipe.motion
-    T = m.grasp_pose_world(pose([0.05, 0.02, 0.03], top_down(0.3)))
-    q_box = m.pick(cell.q, T, drug_size_m=0.05).waypoints["transfer"][-1]  # the place pose: approaches start there
-    m.p = dataclasses.replace(m.p, shape_end_ratio=1.0)
-    own = m.pick(q_box, T, drug_size_m=0.05)
+    p = pipe.perceive()
+    target, _ = pipe.choose_target(p)
+    pile = pile_top_z(p.frame, np.asarray(pipe.tray_size_m) / 2, target.instance.mask)
+    everything = pile_top_z(p.frame, np.asarray(pipe.tray_size_m) / 2)
+    assert 0.0 < pile <= everything < 0.1  # the other drug is seen, the target is left out
+    T = m.grasp_pose_world(target.grasp3d.T_world_tcp)
+    q_box = m.pick(cell.q, T).waypoints["transfer"][-1]  # the place pose: approaches start there
     m.p = dataclasses.replace(m.p, shape_end_ratio=3.0)
-    flat = m.pick(q_box, T, drug_size_m=0.05)
-    assert flat.approach.duration < 0.95 * own.approach.duration  # measured 3.09 s against 3.50
+    own = m.pick(q_box, T)
+    flat = m.pick(q_box, T, pile_top_z=pile)
+    assert flat.approach.duration < 0.95 * own.approach.duration
     assert flat.transfer.duration <= own.transfer.duration
-    assert m._rise(flat.approach) < m._rise(own.approach) - 0.05  # the TCP apex: 0.24 m, flattened 0.12
-    assert m.fingers_clear(flat.approach, APPROACH_REACH_M, T)
-    assert m._drug_clears_rims(flat.transfer, 0.05, 0.035)
+    assert m._rise(flat.approach) < m._rise(own.approach) - 0.05  # the apex of the TCP path flattened
+    assert m.fingers_clear(flat.approach, APPROACH_REACH_M, pile)
+    assert not m.fingers_clear(flat.approach, APPROACH_REACH_M, pile + 0.1)
+    assert m.pick(q_box, T, pile_top_z=pile + 0.1).approach.duration == pytest.approx(own.approach.duration)
     for name in ("approach", "transfer"):
         a, b = getattr(own, name), getattr(flat, name)
         np.testing.assert_allclose(b.sample([b.duration])[0], a.sample([a.duration])[0], atol=1e-9)
@@ -125,9 +132,9 @@ def test_flattened_paths_are_faster_and_keep_the_fingers_clear(setup):
     xy = (m.T_world_base @ m.kin.forward(flat.approach.sample(t)[0]))[:, :2, 3]
     assert np.abs(xy - T[:2, 3]).max() < 0.01
     # from the tray over both walls into the box at 3 cm (below the 4 / 5 cm rims): not clear
-    a_b, b_b = m.to_base(pose([-0.20, 0.0, 0.03], top_down(0.3))), m.to_base(pose([-0.32, 0.0, 0.03], top_down(0.3)))
+    a_b, b_b = m.to_base(pose([-0.15, 0.0, 0.03], top_down(0.3))), m.to_base(pose([-0.40, 0.0, 0.03], top_down(0.3)))
     low = m.planner.plan(m._line(a_b, b_b, m.ik(a_b, q_box)))
-    assert m.fingers_clear(low, 0.02) is False and m.fingers_clear(flat.approach, APPROACH_REACH_M) is True
+    assert m.fingers_clear(low, 0.02, 0.0) is False
 
 
 def test_selection_and_exclusion(setup):
