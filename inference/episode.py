@@ -137,9 +137,9 @@ class EpisodeRunner:
             spec = self.pipe.selector.specs.get(a.target_class or "")
             size = max(spec.size_mm) / 1000 if spec is not None else None
             slot = len(self.cell.objects_in_box())
-            tray = self.pipe.tray_size_m
-            pile = None if tray is None or target.instance is None else pile_top_z(
-                p.frame, np.asarray(tray, float) / 2, target.instance.mask)
+            tray, pile = self.pipe.tray_size_m, None
+            if self.motion.p.shape_end_ratio != 1.0 and tray is not None and target.instance is not None:
+                pile = pile_top_z(p.frame, np.asarray(tray, float) / 2, target.instance.mask)  # the flattened paths
             plan = self.motion.pick(self.robot.state().q, T_grasp, drug_size_m=size, slot=slot, pile_top_z=pile)
             if self.faults is not None and self.faults.fire("plan"):
                 raise PlanningError("planner: fault injected (faults.plan)")

@@ -35,10 +35,10 @@ from .planner.retime import Retimed, retime_checked
 from .planner.trajectory353 import Trajectory
 
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # half turn about the TCP z axis
-# release points in the box (world x, y in units of ``slot_pitch_m`` from its centre): the corners first, so
-# drugs do not pile up on one spot; the ninth and later drugs go on top of the first ones
 # the open fingers' reach around the TCP (half the 85 mm stroke plus a finger), for ``fingers_clear``
 APPROACH_REACH_M = 0.055
+# release points in the box (world x, y in units of ``slot_pitch_m`` from its centre): the corners first, so
+# drugs do not pile up on one spot; the ninth and later drugs go on top of the first ones
 PLACE_SLOTS = np.array([(-1, -1), (1, 1), (-1, 1), (1, -1), (0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], float)
 
 

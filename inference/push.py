@@ -242,8 +242,9 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
     robot, motion = runner.robot, runner.motion
     try:
         inst = perception.instances[action.index]
-        tray = runner.pipe.tray_size_m
-        pile = None if tray is None else pile_top_z(perception.frame, np.asarray(tray, float) / 2, inst.mask)
+        tray, pile = runner.pipe.tray_size_m, None
+        if motion.p.shape_end_ratio != 1.0 and tray is not None:  # the flattened paths are judged against it
+            pile = pile_top_z(perception.frame, np.asarray(tray, float) / 2, inst.mask)
         plan = plan_push(motion, robot.state().q, action, params, runner.pipe.reference_yaw(), pile)
     except (IKError, PlanningError) as err:
         a.cause = "push_" + ("ik_failure" if isinstance(err, IKError) else "plan_infeasible")
@@ -273,13 +274,21 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
             continue
         if traj.duration < 1e-6:
             continue
-        if name == "push_back":  # from where the arm is: pressing on the drug leaves it a little off the plan
-            wp = plan.waypoints[name].copy()
-            wp[0] = robot.state().q
+        q_now = robot.state().q
+        # from where the arm is: pressing on the drug holds the TCP above the press point (the drug does not give
+        # way), and the drag leaves it a little off the plan
+        if name in ("drag", "push_back") and np.abs(q_now - plan.waypoints[name][0]).max() > 1e-3:
+            if name == "drag":
+                wp = motion._line(motion.kin.forward(q_now), motion.kin.forward(plan.waypoints[name][-1]), q_now)
+            else:
+                wp = plan.waypoints[name].copy()
+                wp[0] = q_now
             try:
-                accept = None if pile is None else (lambda tr: motion.fingers_clear(tr, params.finger_half_m, pile))
-                traj, plan.plan_wall_s[name] = motion.plan(wp, name, accept=accept)
-            except PlanningError as err:
+                accept = None
+                if name == "push_back" and pile is not None:
+                    accept = lambda tr: motion.fingers_clear(tr, params.finger_half_m, pile)  # noqa: E731
+                traj, plan.plan_wall_s[name] = motion.plan(wp, name, retime=name != "drag", accept=accept)
+            except (PlanningError, IKError) as err:
                 a.cause, a.detail = "push_plan_infeasible", a.detail + f"; {err}"
                 runner._recover(rec)
                 break
@@ -296,4 +305,6 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
             a.success = moved >= params.min_move_m
             a.cause = "" if a.success else "push_no_move"
     return True
+
+
 __all__ = ["PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "park_position", "plan_push"]

@@ -97,11 +97,15 @@ def test_a_push_on_an_unnamed_instance_is_judged_on_the_drug_under_the_press_poi
     assert pushes and all(a["cause"] == "push_no_move" and "moved 0 mm" in a["detail"] for a in pushes)
 
 
-def test_push_frees_a_box_on_the_mujoco_cell():
+@pytest.mark.parametrize("press_m", [None, 0.015])
+def test_push_frees_a_box_on_the_mujoco_cell(press_m):
+    """A deep press (15 mm into a rigid box) holds the TCP well above its planned press point: the drag starts
+    from where the arm is, not from the plan (it was refused as 0.02 rad off the arm's joints)."""
     pytest.importorskip("mujoco")
     from inference.sim.cell import SimCell
 
-    cfg = load_config(["perception=oracle", "record=false", "+cell.randomize_look=false"])
+    extra = [] if press_m is None else [f"pipeline.push.press_m={press_m}"]
+    cfg = load_config(["perception=oracle", "record=false", "+cell.randomize_look=false", *extra])
     cell = SimCell.from_config(cfg)
     try:
         cell.reset(0, classes=["Lia"])

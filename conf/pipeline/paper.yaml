@@ -69,7 +69,7 @@ motion:                       # heights chosen by measurement (issue 10: outputs
 push:                         # inference/push.py: press-and-drag a drug that offers no grasp (a wall, a neighbour)
   enabled: true
   distance_m: 0.05            # drag length (shorter where the closed fingers would reach a wall)
-  press_m: 0.005              # finger tips below the top seen in the (noisy) depth
+  press_m: 0.01               # finger tips below the top seen in the (noisy) depth (ours: 0.005 before; 0.015 made the drag lag 20 mm)
   wall_zone_m: 0.05           # walls this near the drug's footprint set the drag direction
   lift_m: 0.04
   park_y_m: -0.22             # not in the paper: back to a park pose beside the tray (world y, the robot's side;
