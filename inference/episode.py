@@ -125,6 +125,7 @@ class EpisodeRunner:
         a.kind = "grasp"
         a.target_class = target.instance.class_name if target.instance is not None else None
         a.target_group = target.instance.group_id if target.instance is not None else None
+        a.grasp_source = target.source
         rec.perception(p, target)
         T_grasp = self.motion.grasp_pose_world(target.grasp3d.T_world_tcp)
         if self.faults is not None and self.faults.fire("collision"):

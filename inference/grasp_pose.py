@@ -100,20 +100,30 @@ def world_to_pixel(p_world: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray) 
 
 
 def mask_chord(
-    mask: np.ndarray, depth_m: np.ndarray, c_px, d_px, K, T_world_cam, max_px: float, gap_px: float = 2.0
+    mask: np.ndarray, depth_m: np.ndarray, c_px, d_px, K, T_world_cam, max_px: float, gap_px: float = 2.0,
+    top_z: float | None = None, top_tolerance_m: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """World points of the two ends of the mask's chord through ``c_px`` along ``d_px`` (each end
     back-projected with the depth of the mask pixels next to it, so the side faces seen in perspective give
-    the object's true horizontal extent); None if ``c_px`` is off the mask."""
+    the object's true horizontal extent); None if ``c_px`` is off the mask.
+
+    With ``top_tolerance_m`` > 0 the chord goes on past the mask over the depth pixels whose world z is within
+    that of ``top_z`` (the target's top seen at the grasp centre): the same flat top, which an under-segmenting
+    mask leaves out (a box's plain white face), so the jaws open around the whole top, not onto it (ours)."""
     h, w = mask.shape
     ends = []
     for s in (-1.0, 1.0):
-        last, t, off = None, 0.0, 0.0
+        last, t, off, on_top = None, 0.0, 0.0, False
         while t <= max_px:
             x, y = c_px[0] + s * d_px[0] * t, c_px[1] + s * d_px[1] * t
             xi, yi = int(round(x)), int(round(y))
-            if 0 <= xi < w and 0 <= yi < h and mask[yi, xi]:
-                last, off = (x, y), 0.0
+            inside = 0 <= xi < w and 0 <= yi < h
+            if inside and mask[yi, xi]:
+                last, off, on_top = (x, y), 0.0, False
+            elif inside and top_tolerance_m > 0 and last is not None and _at_height(
+                depth_m, x, y, K, T_world_cam, top_z, top_tolerance_m
+            ):
+                last, off, on_top = (x, y), 0.0, True
             else:
                 off += 0.5
                 if off > gap_px:
@@ -121,15 +131,23 @@ def mask_chord(
             t += 0.5
         if last is None:
             return None
-        ends.append(last)
+        ends.append((last, on_top))
     out = []
-    for x, y in ends:
+    for (x, y), on_top in ends:
         try:
-            z = robust_depth(depth_m, x, y, mask, radius_px=3.0, min_valid=1)
+            z = robust_depth(depth_m, x, y, None if on_top else mask, radius_px=1.0 if on_top else 3.0, min_valid=1)
         except GraspPoseError:
             return None
         out.append(pixel_to_world(x, y, z, K, T_world_cam))
     return out[0], out[1]
+
+
+def _at_height(depth_m, x: float, y: float, K, T_world_cam, z_world: float | None, tol_m: float) -> bool:
+    """Is the depth pixel at (x, y) valid and its world point within ``tol_m`` of the height ``z_world``?"""
+    d = float(depth_m[int(round(y)), int(round(x))])
+    if z_world is None or not (math.isfinite(d) and d > 0):
+        return False
+    return abs(float(pixel_to_world(x, y, d, K, T_world_cam)[2]) - z_world) <= tol_m
 
 
 def robust_depth(
@@ -188,6 +206,9 @@ class JawGeometry:
     min_chord_frac: float = 0.7  # ... when the chord spans at least this fraction of the grasp width
     max_chord_over_stroke_m: float = 0.005  # a chord longer than stroke + this: the drug cannot fit between
     # the open jaws (a grasp closing along a box's length); GraspPoseError, so the next candidate is tried
+    # > 0: the chord also runs on past the mask over the depth at the target's top height (within this;
+    # ``mask_chord``): a mask that misses part of the top no longer puts a finger onto it; 0 = the mask only
+    top_continuation_m: float = 0.0
 
 
 def scene_points(depth_m: np.ndarray, c_px, radius_px: float, K, T_world_cam) -> np.ndarray:
@@ -277,7 +298,8 @@ def grasp_to_world(
     span_m = width_m
     c_px = (u, v)
     if mask is not None and jaw.centre_on_mask:
-        chord = mask_chord(mask, depth_m, (u, v), d_px, K, T_world_cam, max_px=2 * g.width_px + 10)
+        chord = mask_chord(mask, depth_m, (u, v), d_px, K, T_world_cam, max_px=2 * g.width_px + 10,
+                           top_z=float(surface[2]), top_tolerance_m=jaw.top_continuation_m)
         if chord is not None:
             ext = float(abs((chord[1] - chord[0]) @ unit))
             if ext > stroke_m + jaw.max_chord_over_stroke_m:

@@ -32,9 +32,18 @@ from datasets.errors import ConfigError
 
 from .camera import Frame
 from .grasp_check import FingerCheck, order_by_finger_clearance
-from .grasp_pose import Grasp2D, Grasp3D, GraspPoseError, footprint_world, grasp_to_world, top_tilt_deg
+from .grasp_pose import (
+    Grasp2D,
+    Grasp3D,
+    GraspPoseError,
+    JawGeometry,
+    footprint_world,
+    grasp_to_world,
+    top_tilt_deg,
+)
 from .oracle_grasps import end_cap_grasp, recheck_footprints
 from .selection import GraspSelector, Instance, Score, SelectionWeights, oracle_rank
+from .top_grasp import across_the_top
 
 PERCEPTIONS = ("oracle", "learned")
 SR_PLACES = ("off", "frame", "crop")
@@ -65,6 +74,7 @@ class Target:
     instance: Instance | None
     grasp2d: Grasp2D
     grasp3d: Grasp3D | None = None
+    source: str = "net"  # where the grasp came from: "net" (the grasp net, or the oracle) | "depth_top" (top_grasp)
 
 
 def _pick_oracle_grasp(inst: Instance) -> Grasp2D | None:
@@ -137,6 +147,8 @@ class Pipeline:
         self.defer_tilt_deg = float(g.get("defer_tilt_deg", 0.0))
         self.equator_tolerance_m = float(g.get("equator_tolerance_m", 0.003))
         self.min_insertion_m = float(g.get("min_insertion_m", 0.0))
+        self.jaw = JawGeometry(top_continuation_m=float(g.get("top_continuation_m", 0.0)))
+        self.top_fallback_m = float(g.get("top_fallback_m", 0.0))
         self.finger_m = (float(g.get("pad_width_m", 0.02)), float(g.get("finger_thickness_m", 0.01)))
         self.jaw_class_check = bool(g.get("jaw_class_check", False)) and self.perception != "oracle"
         self.jaw_pad_press_m = float(g.get("jaw_pad_press_m", 0.0007))
@@ -332,22 +344,33 @@ class Pipeline:
         t_pose = 0.0
         for idx in order:
             inst = p.instances[idx] if idx >= 0 else None
-            grasps = self._grasps_on(p, inst)
+            grasps = [(g, None) for g in self._grasps_on(p, inst)]
+            if self.top_fallback_m > 0 and inst is not None and self.perception != "oracle":
+                grasps.append(None)  # the depth's own candidate (inference/top_grasp.py), tried last
             if not grasps:
                 reasons.append(f"{self._name(inst)}: no grasp")
                 continue
-            for g in grasps:
+            for cand in grasps:
                 t1 = time.perf_counter()
                 try:
+                    if cand is None:
+                        found = across_the_top(inst.mask, p.frame.depth_m, p.frame.K, p.frame.T_world_cam,
+                                               self.top_fallback_m)
+                        if found is None:
+                            continue
+                        cand = found
+                    g, region = cand
+                    source = "net" if region is None else "depth_top"
                     g3 = grasp_to_world(
                         g,
                         p.frame.depth_m,
                         p.frame.K,
                         p.frame.T_world_cam,
-                        mask=None if inst is None else inst.mask,
+                        mask=(None if inst is None else inst.mask) if region is None else region,
                         margin_m=self.margin_m,
                         reference_yaw=reference_yaw,
                         stroke_m=self.stroke_m,
+                        jaw=self.jaw,
                     )
                 except GraspPoseError as err:
                     reasons.append(f"{self._name(inst)}: {err}")
@@ -360,7 +383,7 @@ class Pipeline:
                     reasons.append(f"{self._name(inst)}: {wall}")
                     continue
                 timings = {"grasp": (time.perf_counter() - t0 - t_pose) * 1e3, "pose": t_pose * 1e3}
-                return Target(idx, inst, g, g3), timings
+                return Target(idx, inst, g, g3, source), timings
         raise NothingFound("no graspable target: " + "; ".join(reasons[:6]))
 
     def class_from_jaw_gap(self, class_name: str | None, gap_m: float) -> tuple[str | None, str]:

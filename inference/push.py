@@ -220,9 +220,6 @@ def plan_push(motion, q_start, action: PushAction, params: PushParams, yaw_rad: 
                     {k: float(t.duration) for k, t in trajs.items()})
 
 
-
-
-
 def execute_push(runner, a, rec, perception, tries: dict) -> bool:
     """One push attempt of the loop (``inference.episode.EpisodeRunner``) after a perception found nothing to
     grasp: choose, plan, close the jaws, press-drag-back. Fills the attempt ``a`` (kind "push"; success = the

@@ -59,6 +59,22 @@ def _renamed(attempts: list[dict]) -> str:
     return f"{right}/{len(judged)} (of {len(renamed)} re-named; the rest slipped before the class check)"
 
 
+def _from_depth(attempts: list[dict]) -> str:
+    tried = [a for a in attempts if a.get("grasp_source") == "depth_top" and a.get("executed")]
+    return f"{sum(1 for a in tried if a['success'])}/{len(tried)}"
+
+
+def _thinking_s(attempts: list[dict], seed: int) -> float:
+    """Seconds an episode's looks spent in perception (wall, ``perception_total`` less the render ``capture``):
+    the simulated time counts motions only; a real cell's arm waits for each look."""
+    ms = 0.0
+    for a in attempts:
+        t = a.get("timings_ms") or {}
+        if a.get("episode_seed") == seed and "perception_total" in t:
+            ms += max(t["perception_total"] - t.get("capture", 0.0), 0.0)
+    return ms / 1e3
+
+
 def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp pick-and-place") -> str:
     run_dir = Path(run_dir)
     episodes = read_jsonl(run_dir / "episodes.jsonl")
@@ -104,6 +120,9 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
     n_rem = sum(e["removed"] for e in episodes)
     sim_s, wall_s = sum(e["sim_time_s"] for e in episodes), sum(e["wall_s"] for e in episodes)
     cleared = [e["sim_time_s"] / 60 for e in episodes if e["removed"] == e["n_objects"]]
+    cleared_thinking = [
+        (e["sim_time_s"] + _thinking_s(attempts, e["seed"])) / 60 for e in episodes if e["removed"] == e["n_objects"]
+    ]
     n_push, n_moved = sum(e.get("pushes", 0) for e in episodes), sum(e.get("pushes_moved", 0) for e in episodes)
     lines += [
         "## Rates over seeds",
@@ -118,6 +137,11 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
         f"| time per episode (sim), mean / max | {sim_min.mean():.2f} / {sim_min.max():.2f} min |",
         f"| time to clear the whole tray (sim), mean / median / max over {len(cleared)} cleared episodes | "
         + (f"{np.mean(cleared):.2f} / {np.median(cleared):.2f} / {np.max(cleared):.2f} min |" if cleared else "- |"),
+        "| ... with each look's perception wall time added (the arm waits; segmentation to 3-D pose on this "
+        "machine, the simulator's render excluded), median / max | "
+        + (f"{np.median(cleared_thinking):.2f} / {np.max(cleared_thinking):.2f} min |" if cleared else "- |"),
+        f"| grasps from the depth's own candidate (pipeline.grasp.top_fallback_m): succeeded / tried | "
+        f"{_from_depth(attempts)} |",
         f"| pushes (inference.push): moved the drug / tried | {n_moved}/{n_push} |",
         f"| simulation speed (sim s / wall s, rendering and perception included) | {sim_s / max(wall_s, 1e-9):.2f} |",
         f"| loop errors (unexpected exceptions) | {sum(e.get('loop_errors', 0) for e in episodes)} |",

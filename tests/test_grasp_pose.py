@@ -103,6 +103,37 @@ def test_jaws_are_centred_on_the_mask_chord():
     assert g3.surface_world[1] == pytest.approx(centre[1], abs=1e-3)  # not moved along the object axis
 
 
+def test_top_continuation_opens_the_jaws_around_a_top_the_mask_misses():
+    """A 60 mm wide box top 30 mm above the floor whose mask covers only its right 40 mm (a plain face the
+    segmenter missed): on the mask alone one finger lands on the box (no insertion); continuing the chord
+    over the depth at the top's height centres the jaws on the whole top and both fingers go down."""
+    T = _camera(tilt_deg=0.0)
+    depth = _plane_depth(T, 0.0)
+    top = _plane_depth(T, 0.03)
+    lo, hi = world_to_pixel(np.array([-0.03, -0.02, 0.03]), K, T), world_to_pixel(np.array([0.03, 0.02, 0.03]), K, T)
+    (u0, u1), (v0, v1) = sorted((lo[0], hi[0])), sorted((lo[1], hi[1]))
+    u0, u1, v0, v1 = int(u0), int(u1) + 1, int(v0), int(v1) + 1
+    depth[v0:v1, u0:u1] = top[v0:v1, u0:u1]
+    mask = np.zeros(depth.shape, bool)
+    cut = u0 + (u1 - u0) // 3  # the mask misses the left third
+    mask[v0:v1, cut:u1] = True
+    c = ((cut + u1) / 2, (v0 + v1) / 2)
+    g = Grasp2D(c, 0.0, float(u1 - cut))
+    plain = grasp_to_world(g, depth, K, T, mask=mask, margin_m=0.006)
+    assert plain.insertion_m < 0.005  # a finger on the missed part of the top
+    jaw = JawGeometry(top_continuation_m=0.004)
+    g3 = grasp_to_world(g, depth, K, T, mask=mask, margin_m=0.006, jaw=jaw)
+    assert g3.surface_world[0] == pytest.approx(0.0, abs=2e-3)  # centred on the whole 60 mm top
+    assert g3.opening_m >= 0.06
+    assert g3.insertion_m == pytest.approx(0.03 - jaw.tip_clearance_m, abs=1e-3)  # down to the floor
+    # a neighbour at the same height touching the box: the chord spans both, beyond the stroke -> refused
+    depth2 = depth.copy()
+    far = world_to_pixel(np.array([-0.09, 0.0, 0.03]), K, T)
+    depth2[v0:v1, int(far[0]) : u0] = top[v0:v1, int(far[0]) : u0]
+    with pytest.raises(GraspPoseError, match="along the jaw-closing line"):
+        grasp_to_world(g, depth2, K, T, mask=mask, margin_m=0.006, jaw=jaw)
+
+
 def test_a_grasp_along_a_drug_longer_than_the_stroke_is_refused():
     """A 100 x 50 mm box top: closing across it is a pose, closing along its length is a clear error (the
     open jaws cannot fit around it), so the pipeline tries its next candidate."""

@@ -292,3 +292,11 @@ def test_a_guarded_move_stops_on_contact_before_the_tracking_fault(cell):
             assert (cell.layout.T_world_base @ robot.state().T_base_tcp)[2, 3] > p[2] + 0.005  # held above the drug
         else:
             assert not res.ok and not res.stopped_on_contact
+
+
+def test_another_mujoco_than_the_measured_one_is_warned(monkeypatch):
+    import inference.sim.cell as cell_module
+
+    monkeypatch.setattr(cell_module.mujoco, "__version__", "9.9.9")
+    with pytest.warns(UserWarning, match="measured with 4.1.0"):
+        SimCell.from_config({})

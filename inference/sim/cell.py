@@ -18,6 +18,7 @@ conf/datagen.yaml); each missing node is the repository default.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -40,6 +41,8 @@ from .ur5 import add_dispensing_box, add_ur5
 import mujoco  # noqa: E402  isort: skip
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
+# the MuJoCo of the README's cell figures (pyproject pins it): 4.2.0 settles piles and grips differently
+MEASURED_MUJOCO = "4.1.0"
 DATAGEN_KEYS = ("drop", "settle", "randomize", "render", "labels", "grasps", "depth_noise", "lowres")
 CELL_KEYS = {"seed", "randomize_look", "depth_noise", "settle_s", "tray_margin_m", "arm_shadows"}
 
@@ -115,6 +118,12 @@ class SimCell:
     """The simulated cell. ``camera`` / ``robot`` exist after the first ``reset``."""
 
     def __init__(self, cfg: DictConfig):
+        if mujoco.__version__ != MEASURED_MUJOCO:
+            warnings.warn(
+                f"MuJoCo {mujoco.__version__}: the cell's figures in the README were measured with "
+                f"{MEASURED_MUJOCO} (4.2.0 measured lower grasp success); pip install mujoco=={MEASURED_MUJOCO}",
+                stacklevel=2,
+            )
         self.cfg = cfg
         self.layout: CellLayout = load_layout(cfg.robot)
         self.gripper_params = GripperParams.from_dict(OmegaConf.to_container(cfg.gripper, resolve=True))

@@ -1,0 +1,58 @@
+"""inference.top_grasp: the depth's own grasp candidate on a target whose mask misses part of its top."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from inference.grasp_pose import grasp_to_world, world_to_pixel
+from inference.top_grasp import across_the_top, world_heights
+
+K = np.array([[615.0, 0.0, 320.0], [0.0, 615.0, 240.0], [0.0, 0.0, 1.0]])
+T = np.eye(4)
+T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # looking straight down from 0.65 m
+T[2, 3] = 0.65
+
+
+def _scene(yaw_deg: float):
+    """Depth of a 95 x 60 x 30 mm box on the floor, turned by ``yaw_deg``, and a mask of its middle third."""
+    h, w = 480, 640
+    uu, vv = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
+    a = math.radians(yaw_deg)
+
+    def local(z):  # the box frame coordinates of each pixel's ray at height z
+        x, y = (uu - K[0, 2]) * (0.65 - z) / K[0, 0], -(vv - K[1, 2]) * (0.65 - z) / K[1, 1]
+        return x * math.cos(a) + y * math.sin(a), -x * math.sin(a) + y * math.cos(a)
+
+    lx, ly = local(0.03)
+    on_top = (np.abs(lx) <= 0.0475) & (np.abs(ly) <= 0.03)
+    depth = np.where(on_top, 0.62, 0.65)
+    mask = on_top & (np.abs(lx) <= 0.016)  # the segmenter saw only the printed band across the middle
+    return depth, mask
+
+
+def test_world_heights_match_the_planes():
+    depth, _ = _scene(0.0)
+    z = world_heights(depth, K, T)
+    assert np.nanmax(np.abs(z[depth == 0.62] - 0.03)) < 1e-9 and np.nanmax(np.abs(z[depth == 0.65])) < 1e-9
+
+
+def test_the_candidate_closes_across_the_whole_top_not_the_masked_band():
+    for yaw in (0.0, 25.0, 70.0):
+        depth, mask = _scene(yaw)
+        g, region = across_the_top(mask, depth, K, T)
+        assert region.sum() > 2.5 * mask.sum()  # the whole top, not the band
+        g3 = grasp_to_world(g, depth, K, T, mask=region, margin_m=0.006)
+        assert abs(g3.width_m - 0.06) < 0.003  # across the 60 mm side
+        box_short_axis = math.radians(yaw) + math.pi / 2
+        assert abs(math.sin(g3.yaw_rad - box_short_axis)) < 0.05
+        assert g3.insertion_m > 0.02  # both fingers go down beside the box
+        c = world_to_pixel(g3.surface_world, K, T)
+        assert region[int(round(c[1])), int(round(c[0]))]
+
+
+def test_no_valid_depth_gives_no_candidate():
+    depth, mask = _scene(0.0)
+    depth[:] = np.nan
+    assert across_the_top(mask, depth, K, T) is None
