@@ -13,9 +13,9 @@ $(BIN)/python:
 	$(BIN)/pip install --upgrade pip
 
 # torch first, pinned to the CPU build, so nothing pulls a multi-GB CUDA build.
-$(STAMP): $(BIN)/python pyproject.toml
+$(STAMP): $(BIN)/python pyproject.toml constraints.txt
 	$(BIN)/pip install torch==2.13.0
-	$(BIN)/pip install -e '.[dev]'
+	$(BIN)/pip install -e '.[dev]' -c constraints.txt
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -23,7 +23,7 @@ install: $(STAMP)
 # GPU variant: install a CUDA torch yourself first, then the project (see README).
 gpu-install: $(BIN)/python
 	$(BIN)/pip install torch --index-url https://download.pytorch.org/whl/cu124
-	$(BIN)/pip install -e '.[dev]'
+	$(BIN)/pip install -e '.[dev]' -c constraints.txt
 	touch $(STAMP)
 
 lint: $(STAMP)

@@ -148,7 +148,11 @@ class Pipeline:
         self.equator_tolerance_m = float(g.get("equator_tolerance_m", 0.003))
         self.min_insertion_m = float(g.get("min_insertion_m", 0.0))
         self.jaw = JawGeometry(top_continuation_m=float(g.get("top_continuation_m", 0.0)))
-        self.top_fallback_m = float(g.get("top_fallback_m", 0.0))
+        fallback = g.get("top_fallback", "off")
+        self.top_fallback = "off" if fallback is False else str(fallback)  # YAML reads a bare off as false
+        if self.top_fallback not in ("off", "span", "any"):
+            raise ConfigError(f"pipeline.grasp.top_fallback: {self.top_fallback!r}; use off, span or any")
+        self.top_fallback_tolerance_m = float(g.get("top_fallback_tolerance_m", 0.004))
         self.finger_m = (float(g.get("pad_width_m", 0.02)), float(g.get("finger_thickness_m", 0.01)))
         self.jaw_class_check = bool(g.get("jaw_class_check", False)) and self.perception != "oracle"
         self.jaw_pad_press_m = float(g.get("jaw_pad_press_m", 0.0007))
@@ -345,17 +349,20 @@ class Pipeline:
         for idx in order:
             inst = p.instances[idx] if idx >= 0 else None
             grasps = [(g, None) for g in self._grasps_on(p, inst)]
-            if self.top_fallback_m > 0 and inst is not None and self.perception != "oracle":
+            if self.top_fallback != "off" and inst is not None and self.perception != "oracle":
                 grasps.append(None)  # the depth's own candidate (inference/top_grasp.py), tried last
             if not grasps:
                 reasons.append(f"{self._name(inst)}: no grasp")
                 continue
+            spans_only = True  # every candidate so far closed along the drug's length (GraspPoseError, span)
             for cand in grasps:
                 t1 = time.perf_counter()
                 try:
                     if cand is None:
+                        if self.top_fallback == "span" and not (spans_only and len(grasps) > 1):
+                            continue
                         found = across_the_top(inst.mask, p.frame.depth_m, p.frame.K, p.frame.T_world_cam,
-                                               self.top_fallback_m)
+                                               self.top_fallback_tolerance_m)
                         if found is None:
                             continue
                         cand = found
@@ -374,6 +381,7 @@ class Pipeline:
                     )
                 except GraspPoseError as err:
                     reasons.append(f"{self._name(inst)}: {err}")
+                    spans_only &= "along the jaw-closing line" in str(err)
                     continue
                 finally:
                     t_pose += time.perf_counter() - t1
@@ -381,6 +389,7 @@ class Pipeline:
                         or _failed_before(g3, avoid))  # fmt: skip
                 if wall:
                     reasons.append(f"{self._name(inst)}: {wall}")
+                    spans_only = False
                     continue
                 timings = {"grasp": (time.perf_counter() - t0 - t_pose) * 1e3, "pose": t_pose * 1e3}
                 return Target(idx, inst, g, g3, source), timings

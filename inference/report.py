@@ -140,7 +140,7 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
         "| ... with each look's perception wall time added (the arm waits; segmentation to 3-D pose on this "
         "machine, the simulator's render excluded), median / max | "
         + (f"{np.median(cleared_thinking):.2f} / {np.max(cleared_thinking):.2f} min |" if cleared else "- |"),
-        f"| grasps from the depth's own candidate (pipeline.grasp.top_fallback_m): succeeded / tried | "
+        f"| grasps from the depth's own candidate (pipeline.grasp.top_fallback): succeeded / tried | "
         f"{_from_depth(attempts)} |",
         f"| pushes (inference.push): moved the drug / tried | {n_moved}/{n_push} |",
         f"| simulation speed (sim s / wall s, rendering and perception included) | {sim_s / max(wall_s, 1e-9):.2f} |",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from inference.grasp_pose import grasp_to_world, world_to_pixel
 from inference.top_grasp import across_the_top, world_heights
@@ -56,3 +57,46 @@ def test_no_valid_depth_gives_no_candidate():
     depth, mask = _scene(0.0)
     depth[:] = np.nan
     assert across_the_top(mask, depth, K, T) is None
+
+
+def _grasp_along_the_length(mask):
+    """What the grasp net did on the band: a candidate closing along the box's length (over the stroke)."""
+    from inference.grasp_pose import Grasp2D
+
+    ys, xs = np.nonzero(mask)
+    return Grasp2D((float(xs.mean()), float(ys.mean())), 0.0, 40.0, 0.9)
+
+
+@pytest.mark.parametrize("mode, source", [("off", None), ("span", "depth_top"), ("any", "depth_top")])
+def test_choose_target_tries_the_depth_candidate_after_the_nets_candidates_span_the_length(mode, source):
+    from fake_cell import FakeCell
+
+    from inference.camera import Frame
+    from inference.pipeline import NothingFound, Perception
+    from inference.run import build_pipeline, load_config
+    from inference.selection import Instance
+
+    cell = FakeCell([("Ban", 0.0, 0.0, 0.0)])
+    cfg = load_config(["perception=oracle", f"pipeline.grasp.top_fallback={mode}", "pipeline.grasp.top_continuation_m=0.004"])
+    pipe = build_pipeline(cfg, cell, cell.layout)
+    pipe.perception, pipe.tray_size_m = "learned", None  # as the learned pipeline, no tray walls
+    depth, mask = _scene(0.0)
+    pipe._grasps_on = lambda p, inst: [_grasp_along_the_length(inst.mask)]
+    frame = Frame(np.zeros((*depth.shape, 3), np.uint8), depth.astype(np.float32), K, T)
+    p = Perception(frame, frame.rgb, [Instance(mask, "Ban", 0.9)], None, [0])
+    if source is None:
+        with pytest.raises(NothingFound, match="along the jaw-closing line"):
+            pipe.choose_target(p)
+        return
+    target, _ = pipe.choose_target(p)
+    assert target.source == source and abs(target.grasp3d.width_m - 0.06) < 0.003
+
+
+def test_a_bad_fallback_mode_is_a_config_error():
+    from fake_cell import FakeCell
+
+    from inference.run import build_pipeline, load_config
+
+    cell = FakeCell([("Ban", 0.0, 0.0, 0.0)])
+    with pytest.raises(ValueError, match="top_fallback"):
+        build_pipeline(load_config(["pipeline.grasp.top_fallback=always"]), cell, cell.layout)

@@ -31,12 +31,15 @@ grasp:
   equator_tolerance_m: 0.003  # a lying cylinder's grasp needs the finger tips within this of its equator
   min_insertion_m: 0.005      # a grasp whose finger tips cannot get this far below the target's top (a taller
                               # neighbour under a finger) is not tried: the jaws would close above the drug
-  top_continuation_m: 0.004   # not in the paper: the jaws centre on the target's chord past its mask over the depth
-                              # at its top height (within this): a mask that misses part of a box's top no longer
-                              # puts a finger onto it (inference/grasp_pose.py mask_chord); 0 = the mask only
-  top_fallback_m: 0.004       # not in the paper: learned perception, when the net's candidates on a target all fail,
-                              # one more closing across the short side of its top grown over the depth at its
-                              # height (within this; inference/top_grasp.py); 0 = the net's candidates only
+  top_continuation_m: 0.0     # not in the paper: > 0, the jaws centre on the target's chord past its mask over the
+                              # depth at its top height (within this; inference/grasp_pose.py mask_chord), so a mask
+                              # missing part of a box's top puts no finger onto it; 0 = the mask only (a tie in the
+                              # cell with 0.004: README, "The target's top from the depth")
+  top_fallback: "off"         # not in the paper, learned perception: one more candidate, closing across the short
+                              # side of the target's top grown over the depth at its height (inference/top_grasp.py),
+                              # after the net's candidates all closed along the drug's length (span) | after any
+                              # failure (any) | never (off; span with top_continuation_m 0.004 tied, any lost)
+  top_fallback_tolerance_m: 0.004
   jaw_class_check: true       # learned perception: once closed, the jaw gap can re-name the target (ours: the
                               # segmenter's Niuhuang/Vitamin E confusion is 5 mm apart at the jaws); false = off
   jaw_pad_press_m: 0.0007     # gap = drug width - this (pads press in; measured on the cell's four cylinders)
