@@ -327,7 +327,7 @@ class EpisodeRunner:
         attempts: list[Attempt] = []
         consecutive, empty_looks, blocked, end, loop_errors = 0, 0, set(), "", 0
         failed_grasps: list = []  # Grasp3D of the grasps that missed or slipped since the last success
-        push_tries: dict = {}  # group_id -> pushes
+        push_tries: dict = {}  # push.push_key -> pushes
         while True:
             if not set(self.cell.objects_in_tray()):
                 end = "tray_empty"

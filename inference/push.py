@@ -60,6 +60,9 @@ class PushParams:
     park_height_m: float = 0.10
     max_per_episode: int = 10
     max_per_target: int = 2  # pushes of one drug before it counts as impossible
+    # learned instances have no simulator id: True counts their pushes per class (``push_key``); False leaves
+    # them to ``max_per_episode`` (measured: True lost 0.6 pt of declutter for 6 fewer pushes in 50 episodes)
+    limit_learned_by_class: bool = False
     min_move_m: float = 0.01  # the push "moved" the drug when its centre moved this far (judged by the sim)
 
     @classmethod
@@ -71,7 +74,7 @@ class PushParams:
         bad = sorted(set(cfg) - set(fields))
         if bad:
             raise ConfigError(f"pipeline.push: unknown key(s) {bad}; known: {sorted(fields)}")
-        cast = {k: (bool if k == "enabled" else int if fields[k].type == "int" else float) for k in fields}
+        cast = {k: {"bool": bool, "int": int}.get(fields[k].type, float) for k in fields}
         return cls(**{k: cast[k](v) for k, v in cfg.items()})
 
 
@@ -107,10 +110,19 @@ def _drag_room(c: np.ndarray, d: np.ndarray, half: np.ndarray) -> float:
     return float(room)
 
 
+def push_key(inst, by_class: bool = True) -> object:
+    """Which drug ``max_per_target`` counts pushes of: the simulator's instance id where the perception has one
+    (oracle); learned instances carry none: their class with ``by_class`` (two blocked drugs of one class share
+    the count), else None (not limited per drug, only ``max_per_episode``)."""
+    if inst.group_id is not None:
+        return inst.group_id
+    return ("class", inst.class_name) if by_class else None
+
+
 def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -> PushAction | None:
     """The best-ranked on-top drug of the perception ``p`` (none of which offers a grasp) that can be pushed:
     pressed on its interior (the ridge of the mask's distance transform, nearest its centroid) and dragged away from the walls within ``wall_zone_m`` of its
-    footprint (weighted by how near they are), or away from its nearest neighbour. ``tries``: group_id ->
+    footprint (weighted by how near they are), or away from its nearest neighbour. ``tries``: ``push_key`` ->
     pushes so far (``max_per_target`` of them rule a drug out). None when no drug can be pushed."""
     if tray_size_m is None:
         return None
@@ -125,7 +137,7 @@ def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -
             feet[k], centres[k] = pts, pts[:, :2].mean(axis=0)
     for k in p.ranking:
         inst = p.instances[k]
-        if k not in feet or inst.on_top is False or tries.get(inst.group_id, 0) >= params.max_per_target:
+        if k not in feet or inst.on_top is False or tries.get(push_key(inst, params.limit_learned_by_class), -1) >= params.max_per_target:
             continue
         pts = feet[k]
         lo, hi = pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)
@@ -234,8 +246,9 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
         return False
     a.kind, a.target_class, a.target_group = "push", action.class_name, action.group_id
     a.detail = f"{action.why}; press at {np.round(action.contact_world, 3).tolist()}"
-    if action.group_id is not None:
-        tries[action.group_id] = tries.get(action.group_id, 0) + 1
+    key = push_key(perception.instances[action.index], params.limit_learned_by_class)
+    if key is not None:
+        tries[key] = tries.get(key, 0) + 1
     robot, motion = runner.robot, runner.motion
     try:
         inst = perception.instances[action.index]
@@ -304,4 +317,4 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
     return True
 
 
-__all__ = ["PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "park_position", "plan_push"]
+__all__ = ["PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "park_position", "plan_push", "push_key"]

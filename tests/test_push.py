@@ -58,6 +58,15 @@ def test_push_drags_a_wall_bound_box_away_from_the_wall():
     plan = plan_push(pipe.motion, cell.state().q, act, home, pipe.reference_yaw())
     np.testing.assert_allclose(plan.waypoints["push_back"][-1], cell.state().q)
     assert choose_push(p, pipe.tray_size_m, params, tries={1: params.max_per_target}) is None
+    # learned instances carry no simulator id: with limit_learned_by_class the limit counts by class (push_key)
+    for inst in p.instances:
+        inst.group_id = None
+    by_class = PushParams.from_config({**cfg.pipeline.push, "limit_learned_by_class": True})
+    assert not params.limit_learned_by_class and by_class.limit_learned_by_class is True
+    full = {1: 2, ("class", "Lia"): 2}
+    assert choose_push(p, pipe.tray_size_m, params, tries=full) is not None
+    assert choose_push(p, pipe.tray_size_m, by_class, tries={1: 2}) is not None
+    assert choose_push(p, pipe.tray_size_m, by_class, tries=full) is None
     with pytest.raises(ConfigError, match="pipeline.push"):
         PushParams.from_config({"distanse_m": 0.05})
 

@@ -87,6 +87,8 @@ push:                         # inference/push.py: press-and-drag a drug that of
   park_height_m: 0.10         # the park pose's TCP above the tray floor
   max_per_episode: 10
   max_per_target: 2
+  limit_learned_by_class: false  # learned instances have no simulator id: true counts their pushes per class
+                              # (0.6 pt less declutter, 6 fewer pushes in 50 episodes); false: only max_per_episode
 models:
   dir: null                   # null: models/ when it holds these cards, else the shipped weights/ (inference/model_dir.py)
   segmenter: yolo_easb.json   # model cards written by python -m training.export
