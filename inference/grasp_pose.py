@@ -421,3 +421,13 @@ def top_tilt_deg(mask: np.ndarray, depth_m: np.ndarray, K, T_world_cam, erode_px
     A = np.c_[pts[:, :2] - pts[:, :2].mean(axis=0), np.ones(len(pts))]
     (a, b, _), *_ = np.linalg.lstsq(A, pts[:, 2], rcond=None)
     return float(np.degrees(np.arctan(np.hypot(a, b))))
+
+
+def grasp_rectangle(g: Grasp2D, jaw_px: float | None = None) -> np.ndarray:
+    """(5, 2) closed polyline of the grasp rectangle in pixels (length = width, height = jaw size)."""
+    c = np.asarray(g.center_px, float)
+    d = np.array([math.cos(g.angle_rad), math.sin(g.angle_rad)])
+    n = np.array([-d[1], d[0]])
+    a, b = g.width_px / 2, (jaw_px or g.jaw_size_px or g.width_px / 2) / 2
+    pts = [c - a * d - b * n, c + a * d - b * n, c + a * d + b * n, c - a * d + b * n]
+    return np.asarray(pts + pts[:1])

@@ -43,7 +43,7 @@ from .grasp_pose import (
 )
 from .oracle_grasps import end_cap_grasp, recheck_footprints
 from .selection import GraspSelector, Instance, Score, SelectionWeights, oracle_rank
-from .top_grasp import across_the_top
+from .top_grasp import TopFallback
 
 PERCEPTIONS = ("oracle", "learned")
 SR_PLACES = ("off", "frame", "crop")
@@ -148,11 +148,7 @@ class Pipeline:
         self.equator_tolerance_m = float(g.get("equator_tolerance_m", 0.003))
         self.min_insertion_m = float(g.get("min_insertion_m", 0.0))
         self.jaw = JawGeometry(top_continuation_m=float(g.get("top_continuation_m", 0.0)))
-        fallback = g.get("top_fallback", "off")
-        self.top_fallback = "off" if fallback is False else str(fallback)  # YAML reads a bare off as false
-        if self.top_fallback not in ("off", "span", "any"):
-            raise ConfigError(f"pipeline.grasp.top_fallback: {self.top_fallback!r}; use off, span or any")
-        self.top_fallback_tolerance_m = float(g.get("top_fallback_tolerance_m", 0.004))
+        self.top_fallback = TopFallback.from_config(g)
         self.finger_m = (float(g.get("pad_width_m", 0.02)), float(g.get("finger_thickness_m", 0.01)))
         self.jaw_class_check = bool(g.get("jaw_class_check", False)) and self.perception != "oracle"
         self.jaw_pad_press_m = float(g.get("jaw_pad_press_m", 0.0007))
@@ -346,54 +342,50 @@ class Pipeline:
         reasons = []
         order = self._flat_first(p) if p.instances else [-1]
         t_pose = 0.0
+
+        def posed(inst, g: Grasp2D, mask) -> Grasp3D | None:
+            """The 3-D pose of candidate ``g`` (jaws centred on ``mask``), or None with the reason noted."""
+            nonlocal t_pose
+            t1 = time.perf_counter()
+            try:
+                g3 = grasp_to_world(g, p.frame.depth_m, p.frame.K, p.frame.T_world_cam, mask=mask,
+                                    margin_m=self.margin_m, reference_yaw=reference_yaw, stroke_m=self.stroke_m,
+                                    jaw=self.jaw)
+                why = (self._near_wall(g3) or self._too_shallow(g3) or self._above_equator(inst, g, g3)
+                       or _failed_before(g3, avoid))  # fmt: skip
+            except GraspPoseError as err:
+                why = str(err)
+            finally:
+                t_pose += time.perf_counter() - t1
+            if why:
+                reasons.append(f"{self._name(inst)}: {why}")
+                return None
+            return g3
+
         for idx in order:
             inst = p.instances[idx] if idx >= 0 else None
-            grasps = [(g, None) for g in self._grasps_on(p, inst)]
-            if self.top_fallback != "off" and inst is not None and self.perception != "oracle":
-                grasps.append(None)  # the depth's own candidate (inference/top_grasp.py), tried last
+            grasps = self._grasps_on(p, inst)
             if not grasps:
                 reasons.append(f"{self._name(inst)}: no grasp")
-                continue
-            spans_only = True  # every candidate so far closed along the drug's length (GraspPoseError, span)
-            for cand in grasps:
-                t1 = time.perf_counter()
-                try:
-                    if cand is None:
-                        if self.top_fallback == "span" and not (spans_only and len(grasps) > 1):
-                            continue
-                        found = across_the_top(inst.mask, p.frame.depth_m, p.frame.K, p.frame.T_world_cam,
-                                               self.top_fallback_tolerance_m)
-                        if found is None:
-                            continue
-                        cand = found
-                    g, region = cand
-                    source = "net" if region is None else "depth_top"
-                    g3 = grasp_to_world(
-                        g,
-                        p.frame.depth_m,
-                        p.frame.K,
-                        p.frame.T_world_cam,
-                        mask=(None if inst is None else inst.mask) if region is None else region,
-                        margin_m=self.margin_m,
-                        reference_yaw=reference_yaw,
-                        stroke_m=self.stroke_m,
-                        jaw=self.jaw,
-                    )
-                except GraspPoseError as err:
-                    reasons.append(f"{self._name(inst)}: {err}")
-                    spans_only &= "along the jaw-closing line" in str(err)
-                    continue
-                finally:
-                    t_pose += time.perf_counter() - t1
-                wall = (self._near_wall(g3) or self._too_shallow(g3) or self._above_equator(inst, g, g3)
-                        or _failed_before(g3, avoid))  # fmt: skip
-                if wall:
-                    reasons.append(f"{self._name(inst)}: {wall}")
-                    spans_only = False
-                    continue
-                timings = {"grasp": (time.perf_counter() - t0 - t_pose) * 1e3, "pose": t_pose * 1e3}
-                return Target(idx, inst, g, g3, source), timings
+            n_reasons = len(reasons)
+            for g in grasps:
+                g3 = posed(inst, g, None if inst is None else inst.mask)
+                if g3 is not None:
+                    return Target(idx, inst, g, g3), self._timings(t0, t_pose)
+            # every net candidate closed along the drug's length (GraspPoseError)
+            spans_only = all("along the jaw-closing line" in r for r in reasons[n_reasons:])
+            found = None
+            if inst is not None and self.perception != "oracle":
+                found = self.top_fallback.candidate(inst.mask, p.frame, len(grasps), spans_only)
+            if found is not None:  # the depth's own candidate (inference/top_grasp.py), on the grown top
+                g3 = posed(inst, *found)
+                if g3 is not None:
+                    return Target(idx, inst, found[0], g3, "depth_top"), self._timings(t0, t_pose)
         raise NothingFound("no graspable target: " + "; ".join(reasons[:6]))
+
+    @staticmethod
+    def _timings(t0: float, t_pose: float) -> dict:
+        return {"grasp": (time.perf_counter() - t0 - t_pose) * 1e3, "pose": t_pose * 1e3}
 
     def class_from_jaw_gap(self, class_name: str | None, gap_m: float) -> tuple[str | None, str]:
         """(class, why): the drug class the closed jaws measure. The pads close on the drug and stop at its width
@@ -505,13 +497,3 @@ def _failed_before(g3: Grasp3D, avoid: Sequence[Grasp3D], dist_m: float = 0.015,
         if np.linalg.norm(g3.position_world[:2] - f.position_world[:2]) < dist_m and d_yaw < np.radians(yaw_deg):
             return "the same grasp failed on an earlier attempt"
     return ""
-
-
-def grasp_rectangle(g: Grasp2D, jaw_px: float | None = None) -> np.ndarray:
-    """(5, 2) closed polyline of the grasp rectangle in pixels (length = width, height = jaw size)."""
-    c = np.asarray(g.center_px, float)
-    d = np.array([math.cos(g.angle_rad), math.sin(g.angle_rad)])
-    n = np.array([-d[1], d[0]])
-    a, b = g.width_px / 2, (jaw_px or g.jaw_size_px or g.width_px / 2) / 2
-    pts = [c - a * d - b * n, c + a * d - b * n, c + a * d + b * n, c - a * d + b * n]
-    return np.asarray(pts + pts[:1])

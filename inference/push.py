@@ -137,7 +137,8 @@ def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -
             feet[k], centres[k] = pts, pts[:, :2].mean(axis=0)
     for k in p.ranking:
         inst = p.instances[k]
-        if k not in feet or inst.on_top is False or tries.get(push_key(inst, params.limit_learned_by_class), -1) >= params.max_per_target:
+        key = push_key(inst, params.limit_learned_by_class)
+        if k not in feet or inst.on_top is False or (key is not None and tries.get(key, 0) >= params.max_per_target):
             continue
         pts = feet[k]
         lo, hi = pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)
@@ -246,12 +247,12 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
         return False
     a.kind, a.target_class, a.target_group = "push", action.class_name, action.group_id
     a.detail = f"{action.why}; press at {np.round(action.contact_world, 3).tolist()}"
-    key = push_key(perception.instances[action.index], params.limit_learned_by_class)
+    inst = perception.instances[action.index]
+    key = push_key(inst, params.limit_learned_by_class)
     if key is not None:
         tries[key] = tries.get(key, 0) + 1
     robot, motion = runner.robot, runner.motion
     try:
-        inst = perception.instances[action.index]
         tray, pile = runner.pipe.tray_size_m, None
         if motion.p.shape_end_ratio != 1.0 and tray is not None:  # the flattened paths are judged against it
             pile = pile_top_z(perception.frame, np.asarray(tray, float) / 2, inst.mask)

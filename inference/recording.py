@@ -31,7 +31,7 @@ PALETTE = np.array(
 
 def overlay(p, target, scale: float = 0.5) -> np.ndarray:
     """The camera view with every mask tinted, the target outlined and its grasp rectangle drawn."""
-    from .pipeline import grasp_rectangle
+    from .grasp_pose import grasp_rectangle
 
     img = p.frame.rgb.copy()
     for k, inst in enumerate(p.instances):
@@ -106,7 +106,7 @@ class EpisodeRecorder:
             seg[inst.mask] = k
         self.rec.log("camera/masks", rr.SegmentationImage(seg))
         if target is not None:
-            from .pipeline import grasp_rectangle
+            from .grasp_pose import grasp_rectangle
 
             if target.instance is not None:
                 ys, xs = np.nonzero(target.instance.mask)

@@ -64,15 +64,16 @@ def _from_depth(attempts: list[dict]) -> str:
     return f"{sum(1 for a in tried if a['success'])}/{len(tried)}"
 
 
-def _thinking_s(attempts: list[dict], seed: int) -> float:
-    """Seconds an episode's looks spent in perception (wall, ``perception_total`` less the render ``capture``):
-    the simulated time counts motions only; a real cell's arm waits for each look."""
-    ms = 0.0
+def _thinking_s(attempts: list[dict]) -> dict[int, float]:
+    """Seconds each episode's looks spent in perception (wall, ``perception_total`` less the render ``capture``),
+    by seed: the simulated time counts motions only; a real cell's arm waits for each look."""
+    out: dict[int, float] = {}
     for a in attempts:
         t = a.get("timings_ms") or {}
-        if a.get("episode_seed") == seed and "perception_total" in t:
-            ms += max(t["perception_total"] - t.get("capture", 0.0), 0.0)
-    return ms / 1e3
+        if "perception_total" in t:
+            s = a.get("episode_seed")
+            out[s] = out.get(s, 0.0) + max(t["perception_total"] - t.get("capture", 0.0), 0.0) / 1e3
+    return out
 
 
 def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp pick-and-place") -> str:
@@ -120,8 +121,9 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
     n_rem = sum(e["removed"] for e in episodes)
     sim_s, wall_s = sum(e["sim_time_s"] for e in episodes), sum(e["wall_s"] for e in episodes)
     cleared = [e["sim_time_s"] / 60 for e in episodes if e["removed"] == e["n_objects"]]
+    thinking = _thinking_s(attempts)
     cleared_thinking = [
-        (e["sim_time_s"] + _thinking_s(attempts, e["seed"])) / 60 for e in episodes if e["removed"] == e["n_objects"]
+        (e["sim_time_s"] + thinking.get(e["seed"], 0.0)) / 60 for e in episodes if e["removed"] == e["n_objects"]
     ]
     n_push, n_moved = sum(e.get("pushes", 0) for e in episodes), sum(e.get("pushes_moved", 0) for e in episodes)
     lines += [

@@ -11,6 +11,7 @@ the same 3-D pose and checks as the net's candidates (``pipeline.grasp.top_fallb
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -47,7 +48,7 @@ def top_region(mask: np.ndarray, depth_m: np.ndarray, K, T_world_cam, tolerance_
         return None
     top = float(np.percentile(zm, 90))
     level = (np.abs(np.nan_to_num(z, nan=-1e9) - top) <= tolerance_m).astype(np.uint8)
-    n, labels = cv2.connectedComponents(level, connectivity=8)
+    _, labels = cv2.connectedComponents(level, connectivity=8)
     seeds = np.unique(labels[(level > 0) & m])
     region = np.isin(labels, seeds[seeds > 0])
     out = np.zeros_like(mask, dtype=bool)
@@ -80,3 +81,29 @@ def across_the_top(mask: np.ndarray, depth_m: np.ndarray, K, T_world_cam, tolera
     centre = corners.mean(axis=0)
     angle = math.atan2(float(short[1]), float(short[0])) % math.pi
     return Grasp2D((float(centre[0]), float(centre[1])), angle, float(np.linalg.norm(short)), 0.0), region
+
+
+@dataclass
+class TopFallback:
+    """``pipeline.grasp.top_fallback`` / ``top_fallback_tolerance_m``: when ``across_the_top`` is tried after the
+    net's candidates on a target: never (off), when every one closed along the drug's length (span), or after
+    any failure (any)."""
+
+    mode: str = "off"
+    tolerance_m: float = 0.004
+
+    @classmethod
+    def from_config(cls, grasp_cfg) -> TopFallback:
+        from datasets.errors import ConfigError
+
+        mode = grasp_cfg.get("top_fallback", "off")
+        mode = "off" if mode is False else str(mode)  # YAML reads a bare off as false
+        if mode not in ("off", "span", "any"):
+            raise ConfigError(f"pipeline.grasp.top_fallback: {mode!r}; use off, span or any")
+        return cls(mode, float(grasp_cfg.get("top_fallback_tolerance_m", 0.004)))
+
+    def candidate(self, mask, frame, tried: int, spans_only: bool) -> tuple[Grasp2D, np.ndarray] | None:
+        """The depth's candidate after ``tried`` net candidates failed (``spans_only``: all along the length)."""
+        if self.mode == "off" or (self.mode == "span" and not (tried and spans_only)):
+            return None
+        return across_the_top(mask, frame.depth_m, frame.K, frame.T_world_cam, self.tolerance_m)
