@@ -142,11 +142,24 @@ def image_seed(seed: int, name: str) -> int:
     return int(seed) * 1_000_003 + sum(map(ord, name))
 
 
+def soften_hr(hr: np.ndarray, seed: int, fraction: float, sigma) -> np.ndarray:
+    """With probability ``fraction`` (drawn from ``seed``) the HR blurred by a Gaussian of sigma in ``sigma`` (HR
+    pixels), else ``hr`` itself. Not in the paper: the rendered scenes' edges are steps, a photograph's are ramps
+    (scikit-image's ``brick``: its mortar edges rise over ~4 HR pixels), and a model that has only seen steps turns
+    every ramp in a clean input into one. The softened image is the HR *target* (its LR is made from it), so the
+    model learns that a ramp wider than the degradation's blur can be the truth."""
+    rng = np.random.default_rng([int(seed), 3])
+    if fraction <= 0 or rng.random() >= fraction:
+        return hr
+    return cv2.GaussianBlur(hr, (0, 0), _draw(sigma, rng))
+
+
 def load_scene_pairs(
     root: Path, split: str, scale: int, degradation: dict | None = None
 ) -> tuple[list[tuple[np.ndarray, np.ndarray]], LoadReport]:
     """(LR, HR) of the split's scenes: the generator's ``rgb_lr.png``, or with ``degradation`` (keys
-    ``blur_sigma``, ``noise_sigma``, ``clean_fraction``, ``seed``) an LR re-made from ``rgb.png``."""
+    ``blur_sigma``, ``noise_sigma``, ``clean_fraction``, ``seed``, optional ``hr_soft_fraction`` /
+    ``hr_soft_sigma``: :func:`soften_hr` before the degradation) an LR re-made from ``rgb.png``."""
     report = LoadReport(split)
     pairs = []
     for scene in read_split(root, split):
@@ -158,6 +171,8 @@ def load_scene_pairs(
         else:
             d = degradation
             hr = crop_to_multiple(hr, scale)
+            if d.get("hr_soft_fraction"):
+                hr = soften_hr(hr, image_seed(d["seed"], scene.name), d["hr_soft_fraction"], d["hr_soft_sigma"])
             lr = degrade(
                 hr, scale, d["blur_sigma"], d["noise_sigma"], image_seed(d["seed"], scene.name), d["clean_fraction"]
             )
@@ -280,6 +295,8 @@ class SRDataModule(L.LightningDataModule):
         texture_images: int = 0,
         texture_size: int = 192,
         texture_soft_fraction: float = 0.0,
+        hr_soft_fraction: float = 0.0,
+        hr_soft_sigma=(1.6, 3.0),
     ):
         super().__init__()
         if source not in ("pairs", "folder"):
@@ -303,6 +320,17 @@ class SRDataModule(L.LightningDataModule):
             raise ConfigError(f"data.texture_soft_fraction={texture_soft_fraction}: must be in [0, 1]")
         self.texture_images, self.texture_size = int(texture_images), int(texture_size)
         self.texture_soft_fraction = float(texture_soft_fraction)
+        if not 0.0 <= float(hr_soft_fraction) <= 1.0:
+            raise ConfigError(f"data.hr_soft_fraction={hr_soft_fraction}: must be in [0, 1]")
+        if hr_soft_fraction and source == "pairs" and lr_source != "degrade":
+            raise ConfigError(
+                "data.hr_soft_fraction softens the HR before its LR is made: with data.source=pairs it needs "
+                "data.lr_source=degrade"
+            )
+        self.hr_soft_fraction = float(hr_soft_fraction)
+        self.hr_soft_sigma = (
+            float(hr_soft_sigma) if isinstance(hr_soft_sigma, (int, float)) else tuple(map(float, hr_soft_sigma))
+        )
         if int(scale) < 2:
             raise ConfigError(f"data.scale={scale}: the upscaling factor must be an integer >= 2")
         self.root, self.source, self.scale = Path(root), source, int(scale)
@@ -344,7 +372,10 @@ class SRDataModule(L.LightningDataModule):
     @property
     def degradation_text(self) -> str:
         text = f"blur={self.blur_sigma} noise={self.noise_sigma}"
-        return text + (f" clean_fraction={self.clean_fraction}" if self.clean_fraction else "")
+        text += f" clean_fraction={self.clean_fraction}" if self.clean_fraction else ""
+        if self.hr_soft_fraction:
+            text += f" train HR softened {self.hr_soft_fraction:g} sigma={self.hr_soft_sigma}"
+        return text
 
     @property
     def degradation(self) -> dict:
@@ -362,6 +393,9 @@ class SRDataModule(L.LightningDataModule):
             )
         if self.source == "pairs":
             degradation = self.degradation if self.lr_source == "degrade" else None
+            if degradation is not None and split == "train" and self.hr_soft_fraction:
+                degradation = {**degradation, "hr_soft_fraction": self.hr_soft_fraction,
+                               "hr_soft_sigma": self.hr_soft_sigma}
             pairs, report = load_scene_pairs(self.root, split, self.scale, degradation)
         else:
             pairs, report = self._load_folder_split(split)
@@ -397,6 +431,8 @@ class SRDataModule(L.LightningDataModule):
                 continue
             hr = crop_to_multiple(hr, self.scale)
             seed = image_seed(self.seed, str(path.relative_to(self.root)))
+            if split == "train":
+                hr = soften_hr(hr, seed, self.hr_soft_fraction, self.hr_soft_sigma)
             lr = degrade(hr, self.scale, self.blur_sigma, self.noise_sigma, seed, self.clean_fraction)
             pairs.append((lr, hr))
         return pairs, report

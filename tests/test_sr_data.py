@@ -245,3 +245,30 @@ def test_softened_textures_are_a_seeded_share_and_leave_the_others_unchanged(tmp
     assert "(0.5 softened)" in dm.data_version
     with pytest.raises(ConfigError, match="data.texture_soft_fraction"):
         SRDataModule(str(tmp_path), texture_soft_fraction=2.0)
+
+
+def test_softened_train_hr_is_the_target_and_val_stays_as_rendered(tmp_path):
+    """data.hr_soft_fraction: that share of the TRAIN scenes gets a blurred HR, and its LR is made from the blurred
+    HR (the soft image is the truth); val / test keep the rendered HR."""
+    from datasets.sr_data import soften_hr
+
+    _make_scenes(tmp_path, n=5)
+    kw = dict(source="pairs", patch_size=16, lr_source="degrade", clean_fraction=1.0, seed=3)
+    crisp = SRDataModule(str(tmp_path), **kw)
+    soft = SRDataModule(str(tmp_path), hr_soft_fraction=1.0, hr_soft_sigma=(1.6, 3.0), **kw)
+    for dm in (crisp, soft):
+        dm.setup("fit")
+    for (_, hr_c), (lr_s, hr_s) in zip(crisp.pairs["train"], soft.pairs["train"]):
+        assert np.abs(np.diff(hr_s.astype(float), axis=1)).mean() < np.abs(np.diff(hr_c.astype(float), axis=1)).mean()
+        assert np.array_equal(lr_s, cv2.resize(hr_s, (hr_s.shape[1] // 2, hr_s.shape[0] // 2),
+                                               interpolation=cv2.INTER_AREA))
+    assert all(np.array_equal(a[1], b[1]) for a, b in zip(crisp.pairs["val"], soft.pairs["val"]))
+    assert "train HR softened 1" in soft.data_version
+    hr = _scene_image(64, 64, 0)
+    flags = [not np.array_equal(soften_hr(hr, s, 0.3, (1.6, 3.0)), hr) for s in range(200)]
+    assert 0.2 < np.mean(flags) < 0.4  # a seeded share, drawn per image
+    assert soften_hr(hr, 0, 0.0, (1.6, 3.0)) is hr
+    with pytest.raises(ConfigError, match="data.hr_soft_fraction"):
+        SRDataModule(str(tmp_path), lr_source="degrade", hr_soft_fraction=1.5)
+    with pytest.raises(ConfigError, match="lr_source=degrade"):
+        SRDataModule(str(tmp_path), source="pairs", lr_source="file", hr_soft_fraction=0.5)

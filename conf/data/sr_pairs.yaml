@@ -18,5 +18,8 @@ texture_images: 0        # procedural textures (datasets/sr_textures.py: grain, 
                          # the TRAIN split, degraded with the range above; 0: none
 texture_size: 192        # their HR side in pixels
 texture_soft_fraction: 0.0   # share of the textures blurred before degradation (a soft lens: the HR itself is soft)
+hr_soft_fraction: 0.0    # share of the TRAIN scenes / photos whose HR is blurred before its LR is made (soft edges
+                         # can be the truth; datasets.sr_data.soften_hr); needs lr_source=degrade for scenes
+hr_soft_sigma: [1.6, 3.0]   # that blur's sigma range in HR pixels (wider than the degradation's own blur <= 1.2)
 max_val_images: null
 seed: ${seed}
