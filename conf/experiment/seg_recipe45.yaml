@@ -12,6 +12,7 @@ data:
   val_subset: 150
   aug:                     # fixed-camera augmentation: vary what the cell varies, not more (issue 13)
     scale: 0.25            # YOLOv5 0.5: a +-50 % zoom erases the size cue between the 25 / 30 mm cylinders
+                           # (measured 0.1: test 0.928 / full val 0.926 against 0.925 / 0.932 here, a tie)
     hsv_s: 0.4             # YOLOv5 0.7
     hsv_v: 0.2             # YOLOv5 0.4: a -40 % value shift turns Vitamin E's orange into Niuhuang's brown;
                            # the generator's own exposure range is 0.75-1.0
