@@ -24,3 +24,6 @@ data:
   texture_soft_fraction: 0.0   # measured: 1000 textures, half softened (data.texture_images=1000
                           # data.texture_soft_fraction=0.5) -> +3.20 / +0.34 / -0.05 (brick -3.63, 1 of 8 photos worse):
                           # not shipped, the clean mean stays below bicubic and the synthetic gain drops 0.27 dB
+  # also measured, not shipped (synthetic / natural generator / natural clean): model.loss=mse -> +3.79 / +0.44 /
+  # -0.16; mse + data.hr_soft_fraction=0.3 (train scenes' HR blurred, sigma 1.6-3.0) -> +3.72 / +0.35 / -0.27;
+  # mse + hr_soft_fraction=0.6 -> +3.62 / +0.41 / -0.27
