@@ -4,22 +4,24 @@
 # does not hurt a camera whose frames are not blurred and noisy like the generator's rgb_lr.png (issue 12):
 #   python -m training model=srcnn experiment=sr_default
 #   python -m evaluation report=super_resolution checkpoint=<best.ckpt|srcnn.onnx> report.natural.enabled=true
-# The generator's own range is blur [0.5, 1.2], noise [1, 4] (conf/datagen.yaml lowres); here 70 % of the images
-# are the clean x2 area downscale and the rest draw blur sigma from [0, 1.2] and noise std from [0, 4]; 500
-# procedural texture images (grain, bricks, gratings, print) join the training split.
+# 70 % of the images are the clean x2 area downscale; the rest get the generator's own degradation (blur sigma
+# [0.5, 1.2] AND noise std [1, 4], conf/datagen.yaml lowres), so a blurred input is always a noisy one and a clean
+# one never is; 500 procedural textures (grain, bricks, gratings, print) join the training split.
 defaults:
   - sr_cpu
   - _self_
 
 data:
   lr_source: degrade
-  blur_sigma: [0.0, 1.2]
-  noise_sigma: [0.0, 4.0]
-  clean_fraction: 0.7     # measured (report.natural.enabled=true; synthetic = generator's LR / natural generator /
-                          # natural clean x2, dB over bicubic): 0.25 -> +4.58 / +0.10 / -0.58; 0.5 -> +3.41 / +0.15 /
-                          # -0.30; 0.5 + textures -> +3.45 / +0.29 / -0.16; 0.7 + textures (this) -> +3.47 / +0.32 /
-                          # -0.09; 0.9 + textures -> +3.21 / +0.24 / -0.14. brick (a fine grain the scenes never show)
-                          # loses 3.7-4.1 dB at every setting and keeps the clean mean below bicubic
+  blur_sigma: [0.5, 1.2]   # measured (synthetic / natural generator / natural clean, dB over bicubic): blur and
+  noise_sigma: [1.0, 4.0]  # noise coupled as the generator couples them -> +3.94 / +0.50 / +0.003 (brick -2.23);
+                           # drawn independently from [0, 1.2] x [0, 4] (shipped before) -> +3.47 / +0.32 / -0.09
+                           # (brick -3.73): a blurred but noiseless input taught the model to sharpen clean ones
+  clean_fraction: 0.7     # measured with the independent draws above (report.natural.enabled=true; synthetic =
+                          # generator's LR / natural generator / natural clean x2, dB over bicubic): 0.25 -> +4.58 / +0.10 / -0.58; 0.5 -> +3.41 / +0.15 /
+                          # -0.30; 0.5 + textures -> +3.45 / +0.29 / -0.16; 0.7 + textures -> +3.47 / +0.32 /
+                          # -0.09; 0.9 + textures -> +3.21 / +0.24 / -0.14. brick (soft mortar edges the scenes never show)
+                          # lost 3.7-4.1 dB at each of those settings and kept the clean mean below bicubic
   texture_images: 500     # + procedural textures in the train split (datasets/sr_textures.py)
   texture_soft_fraction: 0.0   # measured: 1000 textures, half softened (data.texture_images=1000
                           # data.texture_soft_fraction=0.5) -> +3.20 / +0.34 / -0.05 (brick -3.63, 1 of 8 photos worse):
