@@ -124,7 +124,8 @@ def test_every_report_default_reads_the_default_set(report):
 
 def test_first_training_command_runs_on_the_generated_default_set(generated, tmp_path):
     """`python -m training model=srcnn experiment=sr_default` (fast_dev_run) on the generated default set: the LR
-    is re-made from rgb.png over the clean-inclusive range, the marker never reaches the data module."""
+    is re-made from rgb.png: a share of the images clean, the rest blurred AND noisy as the generator makes them
+    (conf/datagen.yaml lowres); the marker never reaches the data module."""
     from omegaconf import open_dict
 
     from training.train import train
@@ -137,6 +138,7 @@ def test_first_training_command_runs_on_the_generated_default_set(generated, tmp
     with open_dict(cfg):
         cfg.paths.root_dir = cfg.paths.output_dir = str(tmp_path)
         cfg.task_name, cfg.model_name = "test_srcnn", "srcnn"
-    assert cfg.data.lr_source == "degrade" and cfg.data.clean_fraction > 0 and cfg.data.blur_sigma[0] == 0.0
+    assert cfg.data.lr_source == "degrade" and cfg.data.clean_fraction > 0
+    assert list(cfg.data.blur_sigma) == [0.5, 1.2] and list(cfg.data.noise_sigma) == [1.0, 4.0]
     metrics = train(cfg)
     assert "auto_generate" not in cfg.data and "train/loss" in " ".join(metrics)
