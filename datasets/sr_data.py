@@ -34,7 +34,7 @@ from torch.utils.data import DataLoader, Dataset
 
 from datasets.errors import ConfigError, DataError
 from datasets.splits import make_splits, split_files_digest
-from datasets.sr_textures import procedural_textures
+from datasets.sr_textures import procedural_textures, soften
 
 log = logging.getLogger(__name__)
 
@@ -60,6 +60,11 @@ def load_rgb(path: Path) -> np.ndarray | None:
     if img.shape[2] == 4:
         return cv2.cvtColor(img, cv2.COLOR_BGRA2RGB)
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+def _float_or_range(value):
+    """A config value that is a float or a [low, high] range, as a float or a tuple of two floats."""
+    return float(value) if isinstance(value, (int, float)) else tuple(map(float, value))
 
 
 def _draw(value, rng: np.random.Generator) -> float:
@@ -148,10 +153,9 @@ def soften_hr(hr: np.ndarray, seed: int, fraction: float, sigma) -> np.ndarray:
     (scikit-image's ``brick``: its mortar edges rise over ~4 HR pixels), and a model that has only seen steps turns
     every ramp in a clean input into one. The softened image is the HR *target* (its LR is made from it), so the
     model learns that a ramp wider than the degradation's blur can be the truth."""
-    rng = np.random.default_rng([int(seed), 3])
-    if fraction <= 0 or rng.random() >= fraction:
+    if fraction <= 0 or np.random.default_rng([int(seed), 3]).random() >= fraction:
         return hr
-    return cv2.GaussianBlur(hr, (0, 0), _draw(sigma, rng))
+    return soften(hr, seed, (sigma, sigma) if isinstance(sigma, (int, float)) else tuple(sigma))
 
 
 def load_scene_pairs(
@@ -169,13 +173,11 @@ def load_scene_pairs(
         elif hr is None or min(hr.shape[:2]) < scale:
             lr = None
         else:
-            d = degradation
+            d, seed = degradation, image_seed(degradation["seed"], scene.name)
             hr = crop_to_multiple(hr, scale)
             if d.get("hr_soft_fraction"):
-                hr = soften_hr(hr, image_seed(d["seed"], scene.name), d["hr_soft_fraction"], d["hr_soft_sigma"])
-            lr = degrade(
-                hr, scale, d["blur_sigma"], d["noise_sigma"], image_seed(d["seed"], scene.name), d["clean_fraction"]
-            )
+                hr = soften_hr(hr, seed, d["hr_soft_fraction"], d["hr_soft_sigma"])
+            lr = degrade(hr, scale, d["blur_sigma"], d["noise_sigma"], seed, d["clean_fraction"])
         if lr is None or hr is None:
             what = "rgb.png" if degradation is not None else "rgb_lr.png/rgb.png"
             report.skipped.append(f"{scene.name} ({what} missing or unreadable)")
@@ -328,20 +330,13 @@ class SRDataModule(L.LightningDataModule):
                 "data.lr_source=degrade"
             )
         self.hr_soft_fraction = float(hr_soft_fraction)
-        self.hr_soft_sigma = (
-            float(hr_soft_sigma) if isinstance(hr_soft_sigma, (int, float)) else tuple(map(float, hr_soft_sigma))
-        )
+        self.hr_soft_sigma = _float_or_range(hr_soft_sigma)
         if int(scale) < 2:
             raise ConfigError(f"data.scale={scale}: the upscaling factor must be an integer >= 2")
         self.root, self.source, self.scale = Path(root), source, int(scale)
         self.patch_size, self.patches_per_image = int(patch_size), int(patches_per_image)
         self.batch_size, self.num_workers, self.augment = int(batch_size), int(num_workers), bool(augment)
-        self.blur_sigma = (
-            float(blur_sigma) if isinstance(blur_sigma, (int, float)) else tuple(map(float, blur_sigma))
-        )
-        self.noise_sigma = (
-            float(noise_sigma) if isinstance(noise_sigma, (int, float)) else tuple(map(float, noise_sigma))
-        )
+        self.blur_sigma, self.noise_sigma = _float_or_range(blur_sigma), _float_or_range(noise_sigma)
         self.max_val_images, self.seed = max_val_images, int(seed)
         self.pairs: dict[str, list] = {}
 
