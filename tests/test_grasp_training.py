@@ -126,6 +126,25 @@ def test_context_form_trains_exports_and_detects(tmp_path, root):
     assert speed["n"] >= 1 and speed["ms_network"] > 0
 
 
+def test_rgbd_context_form_trains_exports_and_is_scored_with_depth(tmp_path, root):
+    """experiment=grasp_rgbd_context's input (the target in context + depth + the mask channel): a 5-channel net,
+    a card that says rgbd+mask, and report=grasp's scoring and timing hand the detector the scene's depth."""
+    from evaluation.reports.grasp import score_targets, time_detector
+    from inference import GraspDetector
+    from training.export import export
+
+    cfg = _cfg("iaffga", root, tmp_path / "run", ["data.context_px=8", "data.depth=true", "++trainer.max_steps=2",
+                                                  "trainer.val_check_interval=2", "test=false"])  # fmt: skip
+    train(cfg)
+    onnx = export(tmp_path / "run" / "checkpoints" / "last.ckpt", tmp_path / "models")
+    card = json.loads(onnx.with_suffix(".json").read_text())
+    assert card["input"]["shape"] == [1, 5, 64, 64] and card["input"]["channels"] == "rgbd+mask"
+    det = GraspDetector.from_card(onnx.with_suffix(".json"), threads=1)
+    records = score_targets(det, root, "train", None)
+    assert records and all(r["category"] in ("positive", "no_positive") for r in records)
+    assert time_detector(det, root, "train", 2, repeats=1)["n"] >= 1
+
+
 def test_card_that_does_not_match_the_onnx_is_a_clear_error(exported, tmp_path):
     from inference.grasp_detector import GraspCardError, GraspDetector
 

@@ -129,16 +129,20 @@ def score_targets(
     n_scenes = len(read_split(root, split)[: limit or None])
     card_thr = float(det.decode_cfg.get("threshold", 0.0))
     for st in tqdm(iter_scenes(root, split, limit), total=n_scenes, desc=desc, unit="scene", disable=None):
+        depth = None  # the scene's depth: for the finger check, and as input to an RGB-D model (card rgbd)
+        if check is not None or det.use_depth:
+            depth = read_depth_m(st.scene_dir / "depth.png", st.rgb.shape[:2])
         if check is not None:
             K = np.asarray(json.loads((st.scene_dir / "meta.json").read_text())["camera"]["K"], float)
-            depth = read_depth_m(st.scene_dir / "depth.png", st.rgb.shape[:2])
+        net_depth = depth if det.use_depth else None
         for t in st.targets:
             rec = {"scene_dir": str(t.scene_dir), "group_id": t.group_id, "class": t.cls,
                    "category": "positive" if t.positives else "no_positive", "n_positives": len(t.positives)}  # fmt: skip
             if check is None:
-                res = det.detect_on_target(st.rgb, t.mask)
+                res = det.detect_on_target(st.rgb, t.mask, depth=net_depth)
             else:
-                res = det.detect_on_target(st.rgb, t.mask, top_k=check.top_k, decode_overrides=check.decode_overrides)
+                res = det.detect_on_target(st.rgb, t.mask, depth=net_depth, top_k=check.top_k,
+                                           decode_overrides=check.decode_overrides)
                 if res:
                     top1 = res[0]
                     ordered, why = order_by_finger_clearance(list(res), t.mask, depth, K, check)
@@ -181,14 +185,15 @@ def time_detector(det: GraspDetector, root: Path, split: str, n: int, repeats: i
     """Median ms of ``detect_on_target`` (crop + network + decode) and of the network alone, at the card size."""
     samples = []
     for st in iter_scenes(root, split, max(n // 2, 1)):
-        samples += [(st.rgb, t.mask) for t in st.targets if t.positives]
+        d = read_depth_m(st.scene_dir / "depth.png", st.rgb.shape[:2]) if det.use_depth else None
+        samples += [(st.rgb, t.mask, d) for t in st.targets if t.positives]
         if len(samples) >= n:
             break
     samples = samples[:n]
     if not samples:
         raise DataError(f"{root}/{split}: no target to time")
-    for rgb, m in samples[:3]:
-        det.detect_on_target(rgb, m)
+    for rgb, m, d in samples[:3]:
+        det.detect_on_target(rgb, m, depth=d)
     full, net = [], []
     x = np.zeros((det.size, det.size, 3), np.uint8)
     # the network alone on a blank input of the card's form (a context-form model also takes the target's mask)
@@ -200,9 +205,9 @@ def time_detector(det: GraspDetector, root: Path, split: str, n: int, repeats: i
         net_extra["mask"][det.size // 4 : 3 * det.size // 4, det.size // 4 : 3 * det.size // 4] = True
     c0 = time.process_time()
     for _ in range(repeats):
-        for rgb, m in samples:
+        for rgb, m, d in samples:
             t0 = time.perf_counter()
-            det.detect_on_target(rgb, m)
+            det.detect_on_target(rgb, m, depth=d)
             full.append((time.perf_counter() - t0) * 1000)
             t0 = time.perf_counter()
             det.raw(x, **net_extra)

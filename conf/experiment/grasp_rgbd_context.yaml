@@ -1,0 +1,13 @@
+# @package _global_
+# The CPU grasp recipe with the target in context AND the depth channel (ours, not the paper's):
+#   python -m training model=iaffga experiment=grasp_rgbd_context
+# experiment=grasp_context keeps the neighbours' pixels around the target but tied the masked crop (88.09 % vs
+# 87.83 %): in RGB alone a neighbour that blocks a finger looks like one beside the target. Depth (relative to the
+# target's median, clipped to +-0.1 m, datasets/grasp_crop.py) says how far above the target's top it stands,
+# which is what decides `collision_free` and `on_top` in the labels.
+defaults:
+  - grasp_context
+  - _self_
+
+data:
+  depth: true
