@@ -85,11 +85,13 @@ class FakeDetector:
     """detect_on_target stands in for the network: two candidates on each target, the first ``first``."""
 
     decode_cfg = {"threshold": 0.1}
+    use_depth = False  # an RGB model (GraspDetector.use_depth): report=grasp passes it no depth
 
     def __init__(self):
         self.calls = []
 
-    def detect_on_target(self, rgb, mask, top_k=1, decode_overrides=None):
+    def detect_on_target(self, rgb, mask, depth=None, top_k=1, decode_overrides=None):
+        assert depth is None
         self.calls.append((top_k, decode_overrides))
         ys, xs = np.nonzero(mask)
         c = (float(xs.mean()), float(ys.mean()))
