@@ -5,7 +5,8 @@ defaults:
   - sim: cell                 # the cell of sim_datagen (tray, D435 camera, catalog, contact settings)
   - pipeline: paper           # stages: SR -> YOLO-EASB -> selection -> IAFFGA-Net (each switchable)
   - planner: exact            # 3-5-3 segment times: exact | ipso (the paper's) | pso; chosen by measurement
-                              # (the cell layout, conf/robot/ur5.yaml, is the node `robot`)
+                              # (the cell layout is conf/robot/ur5.yaml; override a key of it with
+                              # +robot.<key>=..., e.g. +robot.box.wall_height_m=0.07, merged over that file)
   - faults: none              # faults=all10: every fault injected at 10 %
   - _self_
 

@@ -14,7 +14,6 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from datasets.errors import ConfigError
 from sim_datagen.catalog import load_catalog
 
-from .cell_layout import load_layout
 from .episode import EpisodeRunner
 from .faults import FaultInjector
 from .model_dir import required_cards, resolve_models_dir
@@ -110,8 +109,8 @@ def build(cfg: DictConfig, faults_seed: int = 0):
     """(cell, pipeline, layout) from the config: the simulated cell of ``inference.sim.cell``."""
     from .sim.cell import SimCell
 
-    layout = load_layout(cfg.get("robot"))
     cell = SimCell.from_config(cfg)
+    layout = cell.layout  # conf/robot/ur5.yaml with any `+robot.…` overrides merged: the one the cell is built from
     return cell, build_pipeline(cfg, cell, layout, faults_seed), layout
 
 
