@@ -23,7 +23,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-DEPTH_CLIP_M = 0.1  # depth channel: metres relative to the target's (or scene's) median depth, clipped to +-0.1
+# depth channel: metres relative to the median valid depth of the input (the target's in the masked crop, the
+# target and its context in the context form, the scene's in the full-scene form), clipped to +-0.1
+DEPTH_CLIP_M = 0.1
 
 
 class NoGraspableRegionError(ValueError):

@@ -19,7 +19,8 @@ data:
                            # (brick -3.73): a blurred but noiseless input taught the model to sharpen clean ones
                            # seed=1 of this recipe: +2.74 / +0.27 / -0.12 (4542 steps at the 21-min cap): the
                            # clean-photo win is seed 0's, not the recipe's (README "Super-resolution")
-  clean_fraction: 0.7     # with the coupled draws: 0.8 -> +3.71 / +0.21 / -0.32 (brick -4.44). Earlier, measured with the independent draws above (report.natural.enabled=true; synthetic =
+  clean_fraction: 0.7     # with the coupled draws: 0.8 -> +3.71 / +0.21 / -0.32 (brick -4.44). Earlier,
+                          # measured with the independent draws above (report.natural.enabled=true; synthetic =
                           # generator's LR / natural generator / natural clean x2, dB over bicubic): 0.25 -> +4.58 / +0.10 / -0.58; 0.5 -> +3.41 / +0.15 /
                           # -0.30; 0.5 + textures -> +3.45 / +0.29 / -0.16; 0.7 + textures -> +3.47 / +0.32 /
                           # -0.09; 0.9 + textures -> +3.21 / +0.24 / -0.14. brick (soft mortar edges the scenes never show)
