@@ -432,6 +432,7 @@ class EpisodeRunner:
             pushes=sum(a.kind == "push" for a in attempts),
             pushes_moved=sum(a.kind == "push" and a.success for a in attempts),
             left=self._left_in_tray(),
+            lost=self._lost(present, in_box, attempts),
             rrd=rec.path,
         )
         rec.event(
@@ -462,6 +463,13 @@ class EpisodeRunner:
         self.log({"type": "attempt", **asdict(a)})
         rec.event(f"attempt {a.index}: push {'moved' if a.success else a.cause} {a.detail[:200]}")
         return True
+
+    def _lost(self, present: set, in_box: set, attempts) -> list:
+        """The pile's drugs now neither in the tray nor in the box nor held: on the table or the floor."""
+        placed = {a.held_group for a in attempts if a.kind == "grasp" and a.success}
+        gone = present - in_box - set(self.cell.objects_in_tray()) - {self.cell.held_object()}
+        pos = self.cell.drug_positions()
+        return [[self.classes.get(k), *np.round(pos[k - 1], 3).tolist(), k in placed] for k in sorted(gone)]
 
     def _left_in_tray(self) -> list:
         size = self.pipe.tray_size_m

@@ -51,6 +51,9 @@ class EpisodeResult:
     pushes: int = 0  # push attempts (inference.push)
     pushes_moved: int = 0  # ... that moved the drug
     left: list = field(default_factory=list)  # drugs left in the tray: [class, distance of its centre to a wall (m)]
+    # drugs of the pile that ended outside both the tray and the box (on the table): [class, x, y, z (world m),
+    # whether it had been placed in the box by a successful grasp (and was knocked or slid out later)]
+    lost: list = field(default_factory=list)
     rrd: str | None = None
 
     @property

@@ -37,9 +37,21 @@ from .planner.trajectory353 import Trajectory
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # half turn about the TCP z axis
 # the open fingers' reach around the TCP (half the 85 mm stroke plus a finger), for ``fingers_clear``
 APPROACH_REACH_M = 0.055
-# release points in the box (world x, y in units of ``slot_pitch_m`` from its centre): the corners first, so
-# drugs do not pile up on one spot; the ninth and later drugs go on top of the first ones
-PLACE_SLOTS = np.array([(-1, -1), (1, 1), (-1, 1), (1, -1), (0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], float)
+# release points in the box (world x, y in units of ``slot_pitch_m`` from its centre), by ``slot_order``; the
+# tenth and later drugs go on top of the first ones.
+#   corners: the corners first, so drugs do not pile up on one spot;
+#   near_first: the row nearest the tray first, the far row last (written for a tray at the box's +x and
+#     turned toward wherever the tray, the world origin, lies);
+#   downstream_last: in the direction a transfer arrives in, upstream first. The arm swings about its base,
+#     so a transfer enters the box along the tangent of that circle (here toward -x and -y), and the drug
+#     hanging from the set-down shoves what lies in its way downstream: drugs released there early went over
+#     the downstream rims.
+PLACE_SLOT_ORDERS = {
+    "corners": np.array([(-1, -1), (1, 1), (-1, 1), (1, -1), (0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], float),
+    "near_first": np.array([(1, -1), (1, 1), (1, 0), (0, -1), (0, 1), (0, 0), (-1, -1), (-1, 1), (-1, 0)], float),
+    "downstream_last": None,  # the corners' points, sorted by MotionPlanner.place_slots
+}
+PLACE_SLOTS = PLACE_SLOT_ORDERS["corners"]
 
 
 def _toward(T_world: np.ndarray, T_world_other: np.ndarray, lead_m: float) -> np.ndarray:
@@ -66,6 +78,7 @@ class MotionParams:
     rim_clearance_m: float = 0.03  # drug bottom above the tray wall / box rim at lift-off / set-down
     retreat_m: float = 0.08  # straight up after the release (the capture pose)
     slot_pitch_m: float = 0.06  # spacing of the release points in the box
+    slot_order: str = "corners"  # the order the release points are used in (``PLACE_SLOT_ORDERS``)
     via_height_m: float = 0.20  # lowest TCP height of the approach's via point above the tray floor
     # > 0: the approach's first via point is this far straight above the start (rising out of the box like the
     # transfer's lift-off), so the quintic carries the move across; 0: the midpoint at ``via_height_m``
@@ -106,10 +119,14 @@ class MotionParams:
             raise ConfigError(
                 f"pipeline.motion: unknown key(s) {bad}; known: {sorted(cls.__dataclass_fields__)}"
             )
-        kinds = {k: bool if isinstance(f.default, bool) else float for k, f in cls.__dataclass_fields__.items()}
+        kinds = {k: type(f.default) if isinstance(f.default, (bool, str)) else float
+                 for k, f in cls.__dataclass_fields__.items()}  # fmt: skip
         for k, v in cfg.items():
             if kinds[k] is bool and not isinstance(v, bool):
                 raise ConfigError(f"pipeline.motion.{k}: expected true or false, got {v!r}")
+        order = cfg.get("slot_order", cls.slot_order)
+        if order not in PLACE_SLOT_ORDERS:
+            raise ConfigError(f"pipeline.motion.slot_order: {order!r}; known: {sorted(PLACE_SLOT_ORDERS)}")
         return cls(**{k: kinds[k](v) for k, v in cfg.items()})
 
 
@@ -280,6 +297,31 @@ class MotionPlanner:
             qs.append(ref)
         return np.asarray(qs)
 
+    def place_slots(self) -> np.ndarray:
+        """(9, 2) release offsets in the box (world x-y, units of ``slot_pitch_m``) in the order they are used;
+        ``near_first`` turned so that its first row faces the tray."""
+        order = self.p.slot_order
+        if order == "corners":
+            return PLACE_SLOT_ORDERS["corners"]
+        if order == "downstream_last":
+            d = self.arrival_direction()
+            slots = PLACE_SLOT_ORDERS["corners"]
+            return slots[np.argsort(np.round(slots @ d, 9), kind="stable")]
+        slots = PLACE_SLOT_ORDERS[order]
+        to_tray = -self.box_place_world[:2]  # the tray floor's centre is the world origin
+        a = float(np.arctan2(to_tray[1], to_tray[0]))
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        return np.round(slots @ R.T, 9)
+
+    def arrival_direction(self) -> np.ndarray:
+        """The unit world x-y direction a transfer from the tray (the world origin) moves in as it enters the
+        box: the tangent, at the box centre, of the circle about the robot base that the swing follows."""
+        base = self.T_world_base[:2, 3]
+        r, t = self.box_place_world[:2] - base, -base  # base -> box, base -> tray centre
+        sense = 1.0 if t[0] * r[1] - t[1] * r[0] >= 0 else -1.0  # counter-clockwise from tray to box: +1
+        d = sense * np.array([-r[1], r[0]])
+        return d / np.linalg.norm(d)
+
     def place_pose_world(self, T_world_grasp: np.ndarray, hang_m: float, slot: int = 0) -> np.ndarray:
         """The release pose in the box: the yaw turned with the base (no wrist turn), the TCP ``place_height_m``
         above the box floor, higher where the hanging drug needs it (its bottom ``place_clearance_m`` up)."""
@@ -289,7 +331,8 @@ class MotionPlanner:
         T = np.eye(4)
         T[:3, :3] = self.T_world_base[:3, :3] @ rot_z(turn) @ g_b[:3, :3]
         z = self.box_place_world[2] + max(self.place_height_m, hang_m + self.p.place_clearance_m)
-        dx, dy = PLACE_SLOTS[slot % len(PLACE_SLOTS)] * self.p.slot_pitch_m
+        slots = self.place_slots()
+        dx, dy = slots[slot % len(slots)] * self.p.slot_pitch_m
         T[:3, 3] = [self.box_place_world[0] + dx, self.box_place_world[1] + dy, z]
         return T
 

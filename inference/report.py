@@ -59,6 +59,19 @@ def _renamed(attempts: list[dict]) -> str:
     return f"{right}/{len(judged)} (of {len(renamed)} re-named; the rest slipped before the class check)"
 
 
+def _lost_row(episodes: list[dict], n_ok: int, n_att: int) -> str:
+    """Drugs that ended on the table (neither tray nor box), and the grasp success with the placed ones among
+    them counted as failures (the success judged at the release does not see a drug knocked out later)."""
+    what = "| drugs lost (outside the tray and the box at the end): all / placed in the box first"
+    if any("lost" not in e for e in episodes):
+        return what + " | not recorded (episodes written before this field) |"
+    lost = [d for e in episodes for d in e["lost"]]
+    placed = sum(1 for d in lost if d[-1])
+    ok = n_ok - placed
+    return f"{what}; grasp success counting those as failures | {len(lost)} / {placed}; {ok}/{n_att} = " \
+        f"{100 * ok / max(n_att, 1):.1f} % |"
+
+
 def _from_depth(attempts: list[dict]) -> str:
     tried = [a for a in attempts if a.get("grasp_source") == "depth_top" and a.get("executed")]
     return f"{sum(1 for a in tried if a['success'])}/{len(tried)}"
@@ -136,6 +149,7 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
         f"| declutter rate (removed / present), mean ± s.d. | {_pm(declutter)} |",
         f"| declutter, pooled | {n_rem}/{n_obj} = {100 * n_rem / max(n_obj, 1):.1f} % |",
         f"| wrong drugs in the box | {sum(e['wrong_in_box'] for e in episodes)} |",
+        _lost_row(episodes, n_ok, n_att),
         f"| time per episode (sim), mean / max | {sim_min.mean():.2f} / {sim_min.max():.2f} min |",
         f"| time to clear the whole tray (sim), mean / median / max over {len(cleared)} cleared episodes | "
         + (f"{np.mean(cleared):.2f} / {np.median(cleared):.2f} / {np.max(cleared):.2f} min |" if cleared else "- |"),

@@ -160,3 +160,32 @@ def test_a_grasp_that_missed_is_not_tried_again():
     assert log[0]["cause"] == "grasp_missed" and log[1]["success"]
     assert np.linalg.norm(cell.closes[1][:2] - cell.closes[0][:2]) > 0.015
     assert res.end == "tray_empty" and res.removed == 3
+
+
+class _KnockedOutCell(FakeCell):
+    """The second release knocks the first drug out of the box onto the table (as a set-down shove does)."""
+
+    def open_gripper(self, width_m=None):
+        super().open_gripper(width_m)
+        if len(self.objects_in_box()) == 2 and self.objs[1]["where"] == "box":
+            self.objs[1]["where"], self.objs[1]["pos"] = "table", np.array([-0.6, -0.2, 0.01])
+
+
+def test_a_placed_drug_knocked_out_of_the_box_is_reported_lost_and_not_a_success(tmp_path):
+    """Success is judged at the release; a drug that ends on the table is listed in ``lost`` (placed first),
+    and the summary counts it against the grasp success."""
+    import json
+    from dataclasses import asdict
+
+    from inference.report import summarise
+
+    cell = _KnockedOutCell(PILE)
+    runner, log = _runner(cell)
+    res = runner.run(0)
+    assert res.successes == 3 and res.removed == 2 and res.end == "tray_empty"
+    assert res.lost == [["Amo", -0.6, -0.2, 0.01, True]]
+    ep = {**asdict(res), "type": "episode"}
+    (tmp_path / "episodes.jsonl").write_text(json.dumps(ep) + "\n")
+    (tmp_path / "attempts.jsonl").write_text("".join(json.dumps(a) + "\n" for a in log))
+    text = summarise(tmp_path, ["Amo", "Ban", "Cel"])
+    assert "| 1 / 1; 2/3 = 66.7 % |" in text

@@ -64,7 +64,8 @@ motion:                       # heights chosen by measurement (issue 10: outputs
   set_down_lead_m: 0.04       # ... the set-down this far back toward the tray: the base turns at the knots, the
                               # quintic no longer bulges up (fastest of leads / vertical that clears the rims)
   min_rise_m: 0.06            # a transfer counts only if the TCP rises this far above the grasp (lift judged at 5 cm)
-  slot_pitch_m: 0.06          # release points spread over the box (inference.motion.PLACE_SLOTS)
+  slot_pitch_m: 0.06          # release points spread over the box (inference.motion.PLACE_SLOT_ORDERS)
+  slot_order: corners         # corners | near_first | downstream_last: the order they are used in
   via_height_m: 0.20          # the midpoint via's height when approach_rise_m = 0
   time_optimal: true          # not in the paper: fly each 3-5-3 path along its time-optimal time law
                               # (inference/planner/retime.py, TOPP-RA, certified limits); false = the 3-5-3's timing
