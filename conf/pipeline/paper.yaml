@@ -65,7 +65,8 @@ motion:                       # heights chosen by measurement (issue 10: outputs
                               # quintic no longer bulges up (fastest of leads / vertical that clears the rims)
   min_rise_m: 0.06            # a transfer counts only if the TCP rises this far above the grasp (lift judged at 5 cm)
   slot_pitch_m: 0.06          # release points spread over the box (inference.motion.PLACE_SLOT_ORDERS)
-  slot_order: corners         # corners | near_first | downstream_last: the order they are used in
+  slot_order: downstream_last # the order they are used in: downstream_last | corners (before) | near_first;
+                              # measured over 50 seeds in the README ("Pick and place")
   via_height_m: 0.20          # the midpoint via's height when approach_rise_m = 0
   time_optimal: true          # not in the paper: fly each 3-5-3 path along its time-optimal time law
                               # (inference/planner/retime.py, TOPP-RA, certified limits); false = the 3-5-3's timing
