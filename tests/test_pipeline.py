@@ -54,7 +54,8 @@ def test_knot_leads_shorten_the_transfer_and_fall_back_to_vertical_knots(setup):
     cell, pipe = setup
     m = pipe.motion
     T = m.grasp_pose_world(pose([0.0, 0.0, 0.03], top_down(0.3)))  # a 5 cm drug in the middle of the tray
-    m.p = dataclasses.replace(m.p, lift_lead_m=0.0, set_down_lead_m=0.0, time_optimal=False)  # the 3-5-3 timing
+    # the 3-5-3 timing; slot 0 of the corners order is the box's far corner, where a lead stays inside the box
+    m.p = dataclasses.replace(m.p, lift_lead_m=0.0, set_down_lead_m=0.0, time_optimal=False, slot_order="corners")
     vertical = m.pick(cell.q, T, drug_size_m=0.05)
     m.p = dataclasses.replace(m.p, lift_lead_m=0.02, set_down_lead_m=0.04)
     led = m.pick(cell.q, T, drug_size_m=0.05)

@@ -80,3 +80,14 @@ def test_render_collapses_out_of_scope_tables_and_labels_smoke():
     rows = [judge(c, {}, {}) for c in load_claims() if c.id.startswith("table1_other_models.")]
     md = render(rows, smoke=True)
     assert "SMOKE RUN" in md and "(60 numbers)" in md and md.count("\n| Table 1 |") == 1
+
+
+def test_a_measure_whose_optional_input_is_missing_says_which_input_not_the_section():
+    """A section that ran without an optional input (the grasp study's runs, the original SRCNN) names that
+    input for the measures it could not make; a more specific entry wins over a shorter prefix."""
+    c = claim(measure="grasp.study.affga.acc", rule="at_least")
+    missing = {"grasp.study": "not made: runs not finished", "grasp.study.affga": "not made: no AFFGA run"}
+    assert judge(c, {}, missing)["verdict"] == "not measured: not made: no AFFGA run"
+    assert judge(claim(measure="grasp.study.iaffga.acc"), {}, missing)["verdict"].endswith("runs not finished")
+    assert "ran but produced no" in judge(claim(measure="grasp.acc"), {}, missing)["verdict"]
+    assert judge(claim(measure="grasp.studyx"), {}, missing)["verdict"].startswith("not measured: the section ran")

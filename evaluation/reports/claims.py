@@ -107,7 +107,9 @@ def judge(claim: Claim, measured: dict, missing: dict[str, str]) -> dict:
             row.update(ours=None, check="", verdict=f"not comparable: {what}" if not claim.comparable else
                        f"not measured: {what}")  # fmt: skip
         else:
-            why = missing.get(section) or f"the section ran but produced no `{claim.measure}` (e.g. no test instance)"
+            partial = [k for k in missing if claim.measure == k or claim.measure.startswith(k + ".")]
+            why = (missing[max(partial, key=len)] if partial else missing.get(section)) or (
+                f"the section ran but produced no `{claim.measure}` (e.g. no test instance)")  # fmt: skip
             row.update(ours=None, check="", verdict=f"not measured: {why}")
         return row
     ok, text = check(claim, ours)

@@ -79,10 +79,16 @@ def requirements(name: str, rc, out: Path) -> tuple[list[str], dict]:
                     f"Table 3 study rows: runs {todo} are not finished under `{out / 'grasp' / 'runs'}`; train them "
                     f"with `python -m evaluation report=paper report.out={out} report.order=[grasp]` (resumable)"
                 )
+                updates["partial"] = {"grasp.study": "report.train_studies=false: " + updates["study_disabled"]}
     elif name == "super_resolution":
         updates["report.improved"] = str(need("srcnn.onnx", "sr"))
         orig = model_path(rc, "srcnn_original.onnx")
         updates["report.original"] = str(orig) if orig.is_file() else None
+        if not orig.is_file():  # the improved SRCNN is still scored against bicubic
+            why = (f"no original SRCNN `{orig}` to compare with: `python -m training model=srcnn_original "
+                   f"experiment=sr_cpu`, then `python -m training.export checkpoint=<run>/checkpoints/best-*.ckpt "
+                   f"out={rc.models_dir} name=srcnn_original`")  # fmt: skip
+            updates["partial"] = {"sr.improved_minus_original_db": why, "sr.cpu_speedup": why}
         seg = model_path(rc, "yolo_easb.onnx")
         updates["report.segmenter"] = str(seg) if seg.is_file() else None
     elif name == "framework":
@@ -161,7 +167,8 @@ def run_section(cfg: DictConfig, name: str, out: Path) -> dict:
     res_file = out / name / RESULT_FILES[name]
     if name in rc.reuse:
         if res_file.is_file():
-            return {"status": "reused", "md": (out / name / MD_FILES[name]).read_text()}
+            partial = requirements(name, rc, out)[1].get("partial", {})
+            return {"status": "reused", "md": (out / name / MD_FILES[name]).read_text(), "partial": partial}
         return {"status": "missing", "missing": [f"`{res_file}` to reuse (report.reuse names `{name}`)"]}
     missing, updates = requirements(name, rc, out)
     if missing:
@@ -177,7 +184,8 @@ def run_section(cfg: DictConfig, name: str, out: Path) -> dict:
     unlinked = [f.name for f in sorted((out / name).glob("*.png")) if f"({f.name})" not in md]
     if unlinked:  # every figure of the section is on the page
         md += "\n" + "\n".join(f"![{f}]({f})" for f in unlinked) + "\n"
-    return {"status": "ok", "md": md, "notes": notes}
+    # measures the section could not make although it ran (an optional input missing): measure (prefix) -> why
+    return {"status": "ok", "md": md, "notes": notes, "partial": updates.get("partial", {})}
 
 
 def render(rc, out: Path, sections: dict, rows: list[dict]) -> str:
@@ -229,6 +237,8 @@ def run(cfg: DictConfig) -> Path:
     for n in TITLES:
         if n not in sections:
             missing[n] = f"section `{n}` not in report.order"
+    for s in sections.values():
+        missing.update({k: f"not made: {why}" for k, why in s.get("partial", {}).items()})
     for alias, n in (("seg", "segmentation"), ("ablation", "seg_ablation"), ("sr", "super_resolution")):
         if n in missing:
             missing[alias] = missing[n]  # the measure keys of these sections are shorter than their names
