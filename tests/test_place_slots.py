@@ -46,3 +46,17 @@ def test_both_orders_use_the_same_nine_release_points():
 def test_an_unknown_slot_order_names_the_key_and_the_known_ones():
     with pytest.raises(ConfigError, match=r"slot_order.*'spiral'.*corners.*near_first"):
         MotionParams.from_config({"slot_order": "spiral"})
+
+
+def test_downstream_last_sorts_the_release_points_along_the_swing_into_the_box():
+    """The arm swings about its base (world (0, -0.45)); a transfer from the tray enters the box at (-0.39, 0)
+    along that circle's tangent, toward -x and -y. The release points are used upstream first."""
+    m = _motion("downstream_last", (-0.39, 0.0))
+    d = m.arrival_direction()
+    assert d[0] < 0 and d[1] < 0 and np.linalg.norm(d) == pytest.approx(1.0)
+    assert np.dot(d, np.array([-0.39, 0.45])) == pytest.approx(0.0, abs=1e-9)  # tangent: normal to base -> box
+    along = (_releases(m) - np.array([-0.39, 0.0])) @ d
+    assert np.all(np.diff(along) >= -1e-9) and along[0] < 0 < along[-1]
+    assert np.allclose(_releases(m)[-1], [-0.45, -0.06])  # the most downstream corner last
+    mirrored = _motion("downstream_last", (0.39, 0.0)).arrival_direction()  # box on the other side of the tray
+    assert mirrored[0] > 0 and mirrored[1] < 0
