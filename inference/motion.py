@@ -46,12 +46,12 @@ APPROACH_REACH_M = 0.055
 #     so a transfer enters the box along the tangent of that circle (here toward -x and -y), and the drug
 #     hanging from the set-down shoves what lies in its way downstream: drugs released there early went over
 #     the downstream rims.
-PLACE_SLOT_ORDERS = {
+PLACE_SLOT_ORDERS = {  # downstream_last: the corners' points, sorted by ``MotionPlanner.place_slots``
     "corners": np.array([(-1, -1), (1, 1), (-1, 1), (1, -1), (0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], float),
     "near_first": np.array([(1, -1), (1, 1), (1, 0), (0, -1), (0, 1), (0, 0), (-1, -1), (-1, 1), (-1, 0)], float),
-    "downstream_last": None,  # the corners' points, sorted by MotionPlanner.place_slots
 }
 PLACE_SLOTS = PLACE_SLOT_ORDERS["corners"]
+SLOT_ORDERS = (*PLACE_SLOT_ORDERS, "downstream_last")
 
 
 def _toward(T_world: np.ndarray, T_world_other: np.ndarray, lead_m: float) -> np.ndarray:
@@ -78,7 +78,7 @@ class MotionParams:
     rim_clearance_m: float = 0.03  # drug bottom above the tray wall / box rim at lift-off / set-down
     retreat_m: float = 0.08  # straight up after the release (the capture pose)
     slot_pitch_m: float = 0.06  # spacing of the release points in the box
-    slot_order: str = "corners"  # the order the release points are used in (``PLACE_SLOT_ORDERS``)
+    slot_order: str = "corners"  # the order the release points are used in (``SLOT_ORDERS``)
     via_height_m: float = 0.20  # lowest TCP height of the approach's via point above the tray floor
     # > 0: the approach's first via point is this far straight above the start (rising out of the box like the
     # transfer's lift-off), so the quintic carries the move across; 0: the midpoint at ``via_height_m``
@@ -125,8 +125,8 @@ class MotionParams:
             if kinds[k] is bool and not isinstance(v, bool):
                 raise ConfigError(f"pipeline.motion.{k}: expected true or false, got {v!r}")
         order = cfg.get("slot_order", cls.slot_order)
-        if order not in PLACE_SLOT_ORDERS:
-            raise ConfigError(f"pipeline.motion.slot_order: {order!r}; known: {sorted(PLACE_SLOT_ORDERS)}")
+        if order not in SLOT_ORDERS:
+            raise ConfigError(f"pipeline.motion.slot_order: {order!r}; known: {sorted(SLOT_ORDERS)}")
         return cls(**{k: kinds[k](v) for k, v in cfg.items()})
 
 
@@ -302,11 +302,9 @@ class MotionPlanner:
         ``near_first`` turned so that its first row faces the tray."""
         order = self.p.slot_order
         if order == "corners":
-            return PLACE_SLOT_ORDERS["corners"]
+            return PLACE_SLOTS
         if order == "downstream_last":
-            d = self.arrival_direction()
-            slots = PLACE_SLOT_ORDERS["corners"]
-            return slots[np.argsort(np.round(slots @ d, 9), kind="stable")]
+            return PLACE_SLOTS[np.argsort(np.round(PLACE_SLOTS @ self.arrival_direction(), 9), kind="stable")]
         slots = PLACE_SLOT_ORDERS[order]
         to_tray = -self.box_place_world[:2]  # the tray floor's centre is the world origin
         a = float(np.arctan2(to_tray[1], to_tray[0]))

@@ -101,14 +101,14 @@ def judge(claim: Claim, measured: dict, missing: dict[str, str]) -> dict:
     row = {"id": claim.id, "source": claim.source, "text": claim.text, "paper": claim.paper, "unit": claim.unit}
     ours = measured.get(claim.measure) if claim.measure else None
     if ours is None or (isinstance(ours, float) and math.isnan(ours)):
-        section = (claim.measure or "").split(".")[0]
         if claim.measure is None:
             what = claim.reason or "no measurement defined"
             row.update(ours=None, check="", verdict=f"not comparable: {what}" if not claim.comparable else
                        f"not measured: {what}")  # fmt: skip
         else:
-            partial = [k for k in missing if claim.measure == k or claim.measure.startswith(k + ".")]
-            why = (missing[max(partial, key=len)] if partial else missing.get(section)) or (
+            # the most specific entry: a measure the section could not make, else the whole section
+            known = [k for k in missing if claim.measure == k or claim.measure.startswith(k + ".")]
+            why = missing[max(known, key=len)] if known else (
                 f"the section ran but produced no `{claim.measure}` (e.g. no test instance)")  # fmt: skip
             row.update(ours=None, check="", verdict=f"not measured: {why}")
         return row
