@@ -34,7 +34,7 @@ from sim_datagen.cell import (
     camera_pose_cv,
     write_texture,
 )
-from sim_datagen.grasps import GraspParams, image_grasps, support_width
+from sim_datagen.grasps import GRASP_LABELS_VERSION, GraspParams, image_grasps, support_width
 from sim_datagen.labels import degrade_lr, depth_to_mm, labelme_doc, polygons_from_mask
 from sim_datagen.render import SceneRenderer, project
 from sim_datagen.writer import write_scene
@@ -343,6 +343,7 @@ class SceneGenerator:
             "height": p.height,
             "camera": {"K": K.tolist(), "T_world_cam": T.tolist(), "depth_unit": "mm"},
             "tray": {"center_world": [0.0, 0.0, 0.0], "size_m": [float(v) for v in p.tray_size_m]},
+            "grasp_labels": GRASP_LABELS_VERSION,
             "instances": instances,
         }
         depth_mm = depth_to_mm(depth, cfg.depth_noise, rng)

@@ -7,8 +7,13 @@
 
 A candidate is kept only where its centre pixel lies on the instance's visible mask. ``collision_free``
 checks both finger footprints against the rendered depth map: nothing (neighbour, tray wall) may be above
-the finger tips once they are lowered ``insertion_m`` below the grasp point. ``on_top``: no other instance
-covers the instance inside the grasp rectangle.
+the finger tips once they are lowered ``insertion_m`` below the grasp point. The instance's own pixels are
+left out of the footprints (``GRASP_LABELS_VERSION`` 2): seen in perspective, its side faces reach a pixel or
+two beyond its top face, into a footprint that lies only ``finger_clearance_m`` beyond it, at depths within a
+millimetre of the finger tips. Version 1 counted them, and so called blocked 136 on-top grasps of the v2 test
+split that succeed in 98.8 % of physical trials (neighbour-blocked ones: 26 %). ``inference.grasp_check``
+runs the same test on the captured depth. ``on_top``: no other instance covers the instance inside the grasp
+rectangle.
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ from sim_datagen.catalog import DrugSpec
 from sim_datagen.render import project
 
 Z = np.array([0.0, 0.0, 1.0])
+# meta.json ``grasp_labels``: 2 = the instance's own pixels left out of the finger footprints (module docstring)
+GRASP_LABELS_VERSION = 2
 
 
 @dataclass
@@ -148,7 +155,7 @@ def image_grasps(
             cv2.fillConvexPoly(foot, _jaw_polygon(uvz[j, :2], d_px, thick_px, jaw_px), 1)
         on_foot = foot.astype(bool)
         inside = on_foot.any() and _inside(uvz[1:, :2], w, h)
-        collision_free = bool(inside and (depth_m[on_foot] >= tip_depth).all())
+        collision_free = bool(inside and (depth_m[on_foot & ~visible] >= tip_depth).all())
         # covered inside the grasp rectangle?
         rect = np.zeros((h, w), np.uint8)
         cv2.fillConvexPoly(rect, _jaw_polygon(c, d_px, jaw_dist_px, jaw_px), 1)
