@@ -5,10 +5,13 @@ would land on one: of the shipped net's wrong top-1 grasps on the test split, mo
 angle but ruled out by the labels' finger-footprint test (``report=grasp``, "wrong top-1 grasps"). The depth
 camera sees the neighbours. This module runs that same test on the captured depth and lets the first
 candidate that passes it go first (``order_by_finger_clearance``); the network's score order is kept among
-the free ones, and a target whose candidates are all blocked keeps the network's order.
+the free ones. When every candidate is blocked, the first ``slide_candidates`` are slid along their jaws
+(perpendicular to the closing line, ``slide_px``, staying on the mask) and the first free slide goes first:
+on a lying cylinder the network's peaks often crowd one blocked stretch of it. The blocked candidates follow,
+the one with the most room for the fingers first (``blocked_order``).
 
-The test (``finger_block``), the one ``sim_datagen.grasps.image_grasps`` labels ``collision_free`` with, on
-what the camera gives:
+The test (``finger_block``), the one ``sim_datagen.grasps.image_grasps`` labels ``collision_free`` with
+(grasp labels version 2: both leave the target's own pixels out), on what the camera gives:
 
 - the jaws sit on the middle of the target mask's chord along the closing line (the network's width is a
   few pixels off; the chord is the object's extent as seen);
@@ -51,6 +54,11 @@ class FingerCheck:
     top_k: int = 10
     min_distance: int = 5
     threshold: float = 0.05
+    # when all are blocked: slide the first candidates along their jaws by these offsets [px] (() = off), then
+    # order the blocked ones by room for the fingers ("clearance") or keep the network's order ("score")
+    slide_px: tuple = (4, 8, 12)
+    slide_candidates: int = 5
+    blocked_order: str = "clearance"
 
     @classmethod
     def from_config(cls, cfg) -> FingerCheck | None:
@@ -65,7 +73,10 @@ class FingerCheck:
         bad = sorted(set(cfg) - set(fields))
         if bad:
             raise ConfigError(f"depth_check: unknown key(s) {bad}; known: enabled, {', '.join(fields)}")
-        return cls(**{k: type(getattr(cls, k))(v) for k, v in cfg.items()})
+        check = cls(**{k: type(getattr(cls, k))(v) for k, v in cfg.items()})
+        if check.blocked_order not in ("clearance", "score"):
+            raise ConfigError(f"depth_check.blocked_order={check.blocked_order!r}; known: clearance, score")
+        return check
 
     @property
     def decode_overrides(self) -> dict:
@@ -99,20 +110,22 @@ def _footprint(c, d, along: float, across: float, shape) -> np.ndarray:
     return out.astype(bool)
 
 
-def finger_block(
+def finger_clearance(
     g: Grasp2D, mask: np.ndarray, depth_m: np.ndarray, K, check: FingerCheck | None = None
-) -> str:
-    """Why a finger of pixel grasp ``g`` on the target ``mask`` would hit something the camera sees ("" when
-    both footprints are free). ``depth_m``: (H, W) metres, NaN or 0 = no reading (skipped)."""
+) -> tuple[float, str]:
+    """(room, why) for pixel grasp ``g`` on the target ``mask``: ``room`` [m] is how far the nearest thing seen in
+    either finger footprint lies below the finger tips (negative: above them; inf: nothing seen; -inf: the grasp
+    cannot be placed), ``why`` the reason a finger would hit it ("" when both footprints are free).
+    ``depth_m``: (H, W) metres, NaN or 0 = no reading (skipped)."""
     check = check or FingerCheck()
     u, v = (float(x) for x in g.center_px)
     h, w = mask.shape
     if not (0 <= u < w and 0 <= v < h) or not all(map(math.isfinite, (g.angle_rad, g.width_px))):
-        return f"grasp centre ({u:.0f}, {v:.0f}) is off the {w}x{h} image"
+        return -math.inf, f"grasp centre ({u:.0f}, {v:.0f}) is off the {w}x{h} image"
     try:
         z = robust_depth(depth_m, u, v, mask, check.depth_radius_px)
     except GraspPoseError as err:
-        return str(err)
+        return -math.inf, str(err)
     fx = float(np.asarray(K)[0, 0])
     d = np.array([math.cos(g.angle_rad), math.sin(g.angle_rad)])
     back, fwd = chord_px(mask, (u, v), d, max_px=2 * g.width_px + 10, gap_px=check.chord_gap_px)
@@ -120,23 +133,66 @@ def finger_block(
     half = (back + fwd) / 2 + (check.finger_clearance_m + check.finger_thickness_m / 2) * fx / z
     tip = z + check.insertion_m - check.depth_tolerance_m
     thick, across = max(2.0, check.finger_thickness_m * fx / z), check.jaw_size_m * fx / z
+    room, why = math.inf, ""
     for side, s in (("one", -1.0), ("the other", 1.0)):
         p = centre + s * d * half
         if not (0 <= p[0] < w and 0 <= p[1] < h):
-            return f"{side} finger would be off the image at ({p[0]:.0f}, {p[1]:.0f})"
+            return -math.inf, f"{side} finger would be off the image at ({p[0]:.0f}, {p[1]:.0f})"
         seen = depth_m[_footprint(p, d, thick, across, mask.shape) & ~mask]
         seen = seen[np.isfinite(seen) & (seen > 0)]
-        if seen.size and float(seen.min()) < tip:
-            return (f"{side} finger's footprint at ({p[0]:.0f}, {p[1]:.0f}) sees something "
-                    f"{1000 * (z - float(seen.min())):.0f} mm above the grasp point, above the finger tips")  # fmt: skip
-    return ""
+        if not seen.size:
+            continue
+        room = min(room, float(seen.min()) - tip)
+        if float(seen.min()) < tip and not why:
+            why = (f"{side} finger's footprint at ({p[0]:.0f}, {p[1]:.0f}) sees something "
+                   f"{1000 * (z - float(seen.min())):.0f} mm above the grasp point, above the finger tips")  # fmt: skip
+    return room, why
+
+
+def finger_block(
+    g: Grasp2D, mask: np.ndarray, depth_m: np.ndarray, K, check: FingerCheck | None = None
+) -> str:
+    """Why a finger of pixel grasp ``g`` on the target ``mask`` would hit something the camera sees ("" when
+    both footprints are free; ``finger_clearance``)."""
+    return finger_clearance(g, mask, depth_m, K, check)[1]
+
+
+def slides(g: Grasp2D, mask: np.ndarray, offsets_px) -> list[Grasp2D]:
+    """``g`` moved along its jaws (perpendicular to the closing line) by each offset, nearest first, both ways;
+    only those whose centre stays on ``mask``."""
+    n = np.array([-math.sin(g.angle_rad), math.cos(g.angle_rad)])
+    h, w = mask.shape
+    out = []
+    for off in sorted(
+        {s * abs(float(o)) for o in offsets_px for s in (1.0, -1.0)}, key=lambda o: (abs(o), -o)
+    ):
+        u, v = np.asarray(g.center_px, float) + off * n
+        if 0 <= round(u) < w and 0 <= round(v) < h and mask[int(round(v)), int(round(u))]:
+            out.append(Grasp2D((float(u), float(v)), g.angle_rad, g.width_px, g.score, g.jaw_size_px))
+    return out
 
 
 def order_by_finger_clearance(
     grasps: list[Grasp2D], mask: np.ndarray, depth_m: np.ndarray, K, check: FingerCheck | None = None
 ) -> tuple[list[Grasp2D], list[str]]:
-    """(grasps, reasons): the candidates with both finger footprints free first, then the blocked ones, each
-    group in the input (network score) order; ``reasons[i]`` is ``finger_block`` of the i-th returned grasp."""
-    why = [finger_block(g, mask, depth_m, K, check) for g in grasps]
-    order = [i for i, r in enumerate(why) if not r] + [i for i, r in enumerate(why) if r]
-    return [grasps[i] for i in order], [why[i] for i in order]
+    """(grasps, reasons): the candidates with both finger footprints free first, in the input (network score)
+    order; when none is free, the first free slide of the first ``check.slide_candidates`` (module docstring);
+    then the blocked ones, by room for the fingers (``check.blocked_order``). ``reasons[i]`` is ``finger_block``
+    of the i-th returned grasp."""
+    check = check or FingerCheck()
+    tested = [finger_clearance(g, mask, depth_m, K, check) for g in grasps]
+    free = [i for i, (_, why) in enumerate(tested) if not why]
+    blocked = [i for i, (_, why) in enumerate(tested) if why]
+    if check.blocked_order == "clearance":
+        blocked.sort(key=lambda i: -tested[i][0])  # stable: equal room keeps the network order
+    out = [grasps[i] for i in free + blocked]
+    why = [tested[i][1] for i in free + blocked]
+    if not free and check.slide_px:
+        for g in grasps[: check.slide_candidates]:
+            moved = next(
+                (m for m in slides(g, mask, check.slide_px) if not finger_block(m, mask, depth_m, K, check)),
+                None,
+            )
+            if moved is not None:
+                return [moved, *out], ["", *why]
+    return out, why

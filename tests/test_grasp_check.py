@@ -5,7 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from inference.grasp_check import FingerCheck, chord_px, finger_block, order_by_finger_clearance
+from inference.grasp_check import (
+    FingerCheck,
+    chord_px,
+    finger_block,
+    finger_clearance,
+    order_by_finger_clearance,
+    slides,
+)
 from inference.grasp_pose import Grasp2D
 
 K = np.array([[615.0, 0, 100], [0, 615.0, 100], [0, 0, 1]])  # ~1 px per mm at 0.62 m
@@ -79,6 +86,42 @@ def test_free_candidates_go_first_in_score_order_and_all_blocked_keeps_the_order
     assert why[:2] == ["", ""] and all(why[2:])
     blocked = [grasp(50), grasp(70)]
     assert order_by_finger_clearance(blocked, mask, depth, K)[0] == blocked
+
+
+def test_all_blocked_the_one_with_most_room_goes_first_unless_score_order_is_asked():
+    mask, depth = scene(0.60)
+    depth[40:60, 122:140] = 0.58  # the neighbour's upper part is taller still
+    cands = [grasp(50), grasp(70)]
+    no_slide = FingerCheck(slide_px=())
+    room = [finger_clearance(g, mask, depth, K, no_slide)[0] for g in cands]
+    assert room[0] < room[1] < 0  # 20 mm (+ 12 mm tips) above vs 40 mm: both blocked, the second less so
+    ordered, why = order_by_finger_clearance(cands, mask, depth, K, no_slide)
+    assert ordered == cands[::-1] and all(why)
+    assert order_by_finger_clearance(cands, mask, depth, K, FingerCheck(slide_px=(), blocked_order="score"))[0] == cands
+    assert finger_clearance(grasp(130), mask, depth, K)[0] > 0  # free: the floor, 30 mm below the top
+    assert finger_clearance(grasp(100, u=250), mask, depth, K)[0] == -math.inf
+
+
+def test_a_blocked_candidate_slides_along_its_jaws_to_the_free_part_of_the_target():
+    mask, depth = scene(None)
+    depth[40:80, 122:140] = 0.60  # a neighbour beside the box's upper third only
+    g = grasp(80)
+    assert finger_block(g, mask, depth, K) != ""
+    moved = [m.center_px[1] for m in slides(g, mask, (4, 8, 12))]
+    assert moved == [84, 76, 88, 72, 92, 68]  # nearest first, both ways
+    assert [m.center_px[1] for m in slides(grasp(150), mask, (4, 8, 12))] == [154, 146, 158, 142, 138]  # on the mask
+    ordered, why = order_by_finger_clearance([g], mask, depth, K, FingerCheck(slide_px=(4, 8, 12)))
+    assert ordered[0].center_px == (100.0, 92.0) and why[0] == "" and ordered[1:] == [g]
+    assert (ordered[0].angle_rad, ordered[0].score) == (g.angle_rad, g.score)
+    assert order_by_finger_clearance([g], mask, depth, K, FingerCheck(slide_px=()))[0] == [g]
+
+
+def test_depth_check_config_names_a_wrong_order():
+    from datasets.errors import ConfigError
+
+    assert FingerCheck.from_config({"enabled": True, "slide_px": [2, 6]}).slide_px == (2, 6)
+    with pytest.raises(ConfigError, match="blocked_order"):
+        FingerCheck.from_config({"enabled": True, "blocked_order": "random"})
 
 
 class FakeDetector:

@@ -17,6 +17,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from datasets.errors import ConfigError
+from sim_datagen.grasps import GRASP_LABELS_VERSION
 
 ROOT = Path(__file__).resolve().parent.parent
 CONF = str(ROOT / "conf")
@@ -131,7 +132,8 @@ def test_meta_schema_and_camera(three_scenes):
     from sim_datagen.render import project
 
     meta = json.loads((out / "scene_000000" / "meta.json").read_text())
-    assert set(meta) == {"scene_id", "seed", "width", "height", "camera", "tray", "instances"}
+    assert set(meta) == {"scene_id", "seed", "width", "height", "camera", "tray", "grasp_labels", "instances"}
+    assert meta["grasp_labels"] == GRASP_LABELS_VERSION
     assert meta["scene_id"] == "scene_000000" and (meta["width"], meta["height"]) == (640, 480)
     K, T = np.array(meta["camera"]["K"]), np.array(meta["camera"]["T_world_cam"])
     assert K.shape == (3, 3) and abs(K[0, 0] - 615) < 1 and abs(K[1, 1] - 615) < 1 and K[0, 2] == 320

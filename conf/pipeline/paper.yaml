@@ -25,6 +25,9 @@ grasp:
     top_k: 10
     min_distance: 5
     threshold: 0.05
+    slide_px: [4, 8, 12]      # all blocked: slide the first candidates along their jaws ...
+    slide_candidates: 5       # ... (these many), the first free slide goes first
+    blocked_order: clearance  # then the blocked ones by room for the fingers | score
   wall_clearance_m: 0.004      # open fingers stay this far inside the tray walls (a grasp nearer is not tried)
   pad_width_m: 0.02            # finger footprint (conf/robot/gripper.yaml)
   finger_thickness_m: 0.01
