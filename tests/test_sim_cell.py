@@ -247,9 +247,10 @@ def test_the_arm_at_every_place_slot_leaves_the_tray_floor_in_view(cell):
 
 
 def test_oracle_grasps_of_a_lone_drug_off_the_image_centre(cell):
-    """Off the image centre a drug's side faces, seen in perspective, fill the labels' finger footprints: the
-    labels call a lone box in the open not collision-free; the oracle's re-check without the target's own
-    pixels (inference.oracle_grasps.recheck_footprints) finds its grasps, and only the target's pixels are
+    """Off the image centre a drug's side faces, seen in perspective, fill the labels' finger footprints. Grasp
+    labels v1 counted them and called a lone box in the open not collision-free; v2 leaves the target's own
+    pixels out (sim_datagen.grasps), as the oracle's re-check on the captured depth does
+    (inference.oracle_grasps.recheck_footprints): both find its grasps, and only the target's pixels are
     left out (a neighbour in a footprint still blocks)."""
     from inference.oracle_grasps import recheck_footprints
     from inference.run import build_pipeline, load_config
@@ -262,7 +263,7 @@ def test_oracle_grasps_of_a_lone_drug_off_the_image_centre(cell):
     cell.robot.wait(0.3)
     (inst,) = cell.ground_truth()
     frame = cell.camera.capture()
-    assert inst["grasps"] and not any(g["collision_free"] for g in inst["grasps"])
+    assert inst["grasps"] and all(g["collision_free"] for g in inst["grasps"])
     assert all(recheck_footprints(g, inst["mask"], frame.depth_m, frame.K) for g in inst["grasps"])
     blocked = np.zeros_like(inst["mask"])  # the target's pixels only count as its own
     assert not any(recheck_footprints(g, blocked, frame.depth_m, frame.K) for g in inst["grasps"])

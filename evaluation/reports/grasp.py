@@ -146,8 +146,10 @@ def score_targets(
                 if res:
                     top1 = res[0]
                     ordered, why = order_by_finger_clearance(list(res), t.mask, depth, K, check)
-                    rec["depth_check"] = {"n_candidates": len(res), "n_free": sum(not w for w in why),
-                                          "pick_rank": list(res).index(ordered[0]), "pick_block": why[0]}  # fmt: skip
+                    slid = ordered[0] not in list(res)  # every candidate blocked, the pick slid along its jaws
+                    rec["depth_check"] = {"n_candidates": len(res), "n_free": sum(not w for w in why) - slid,
+                                          "pick_rank": -1 if slid else list(res).index(ordered[0]),
+                                          "slid": slid, "pick_block": why[0]}  # fmt: skip
                     if t.positives:
                         rec["net_top1_rect_correct"] = bool(
                             top1.score >= card_thr and rectangle_correct(as_rect(top1), t.positives))
@@ -336,7 +338,9 @@ def run(cfg: DictConfig) -> Path:
                                    "picked_below_top1": sum(r.get("depth_check", {}).get("pick_rank", 0) > 0
                                                             for r in records),
                                    "all_blocked": sum(r.get("depth_check", {}).get("n_free", 1) == 0
-                                                      for r in records)}  # fmt: skip
+                                                      for r in records),
+                                   "slid": sum(r.get("depth_check", {}).get("slid", False) for r in records),
+                                   "slide_px": list(check.slide_px), "blocked_order": check.blocked_order}  # fmt: skip
         main["n_positive"] = sum(r["category"] == "positive" for r in records)
         main["n_no_positive"] = sum(r["category"] == "no_positive" for r in records)
         main["no_positive_proposed"] = sum(r["category"] == "no_positive" and r["grasp"] is not None for r in records)

@@ -35,7 +35,8 @@ def render_main(m: dict) -> list[str]:
         L.append(f"| rectangle metric, the network's top-1 alone (the paper's measure), {m['n_positive']} test targets "
                  f"with a positive grasp | {_pct(net)} % | >= 97 % | {_verdict(net >= TARGET_ACC)} |")  # fmt: skip
     which = (f"top-{dc['top_k']} re-ordered by the depth check (`report.depth_check`; {dc['picked_below_top1']} "
-             f"picks below the network's top-1, {dc['all_blocked']} targets with every candidate blocked; a perfect "
+             f"picks below the network's top-1, {dc['all_blocked']} targets with every candidate blocked, "
+             f"{dc.get('slid', 0)} of them picked slid along the jaws; a perfect "
              f"choice among the candidates would score {_pct(dc.get('rect_acc_best_candidate'))} %)"
              if dc else "top-1")  # fmt: skip
     L.append(f"| rectangle metric, {which}, {m['n_positive']} test targets with a positive grasp | "
