@@ -236,3 +236,27 @@ def camera_pose_cv(model: mujoco.MjModel, data: mujoco.MjData, name: str = "top"
     T[:3, :3] = data.cam_xmat[cam_id].reshape(3, 3) @ MJ_TO_CV
     T[:3, 3] = data.cam_xpos[cam_id]
     return T
+
+
+def scene_from_meta(
+    meta: dict, catalog: dict[str, DrugSpec], where: str = "meta.json"
+) -> tuple[list[Placement], Look]:
+    """The placements (at their ``meta.json`` poses, group_id k at k - 1) and the camera ``Look`` of a written
+    scene, to rebuild it with ``build_cell_spec``. ``catalog``: class short name -> spec. A scene whose instances
+    are not numbered 1..n, or whose class is not in ``catalog``, raises ``DataError`` naming ``where``."""
+    from datasets.errors import DataError
+
+    placements = []
+    for k, inst in enumerate(meta["instances"], start=1):
+        if inst["group_id"] != k:
+            raise DataError(f"{where}: instances must be numbered 1..n (got {inst['group_id']} at {k})")
+        if inst["class"] not in catalog:
+            raise DataError(f"{where}: class {inst['class']!r} is not in the catalog {sorted(catalog)}")
+        pose = inst["pose"]
+        placements.append(
+            Placement(catalog[inst["class"]], tuple(pose["position_m"]), tuple(pose["quat_wxyz"]))
+        )
+    T_cam = np.asarray(meta["camera"]["T_world_cam"], float)
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, (T_cam[:3, :3] @ MJ_TO_CV).reshape(-1))
+    return placements, Look(cam_pos=tuple(T_cam[:3, 3]), cam_quat=tuple(q))

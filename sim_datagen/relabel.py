@@ -28,7 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from sim_datagen import gl  # noqa: F401  (MUJOCO_GL=egl before mujoco loads)
 from sim_datagen.catalog import load_catalog
-from sim_datagen.cell import MJ_TO_CV, Look, Placement, build_cell_spec
+from sim_datagen.cell import build_cell_spec, scene_from_meta
 from sim_datagen.generate import SceneGenerator
 from sim_datagen.grasps import GRASP_LABELS_VERSION
 
@@ -61,16 +61,9 @@ class Relabeller:
 
     def labels(self, meta: dict) -> list[dict]:
         """The ``instances`` that the current labelling gives the scene of ``meta`` (its poses and camera)."""
-        placements = []
-        for inst in meta["instances"]:
-            if inst["class"] not in self.by_name:
-                raise ValueError(f"class {inst['class']!r} is not in {self.root}/catalog.yaml")
-            pose = inst["pose"]
-            placements.append(Placement(self.by_name[inst["class"]], tuple(pose["position_m"]), tuple(pose["quat_wxyz"])))
+        placements, look = scene_from_meta(meta, self.by_name, f"{self.root}/catalog.yaml vs meta.json")
         T = np.asarray(meta["camera"]["T_world_cam"], float)
-        q = np.empty(4)
-        mujoco.mju_mat2Quat(q, (T[:3, :3] @ MJ_TO_CV).reshape(-1))
-        spec = build_cell_spec(placements, self.gen.params, Look(cam_pos=tuple(T[:3, 3]), cam_quat=tuple(q)))
+        spec = build_cell_spec(placements, self.gen.params, look)
         model = spec.compile()
         data = mujoco.MjData(model)
         mujoco.mj_forward(model, data)
@@ -92,27 +85,32 @@ class Relabeller:
         for old_i, new_i in zip(meta["instances"], new, strict=True):
             vis = int(old_i["visible_px"])
             if abs(int(new_i["visible_px"]) - vis) > max(2, max_visible_change * vis):
-                raise ValueError(f"instance {old_i['group_id']}: visible_px {vis} re-renders as {new_i['visible_px']}")
-            key = [(round(g["center_px"][0], 1), round(g["center_px"][1], 1)) for g in old_i["grasps"]]
-            if key != [(round(g["center_px"][0], 1), round(g["center_px"][1], 1)) for g in new_i["grasps"]]:
+                raise ValueError(
+                    f"instance {old_i['group_id']}: visible_px {vis} re-renders as {new_i['visible_px']}"
+                )
+            if _centres(old_i) != _centres(new_i):
                 raise ValueError(f"instance {old_i['group_id']}: the re-render gives other grasp candidates")
-        changes = [0, 0, 0, 0]
+        grasps = freed = blocked = on_top = 0  # counted once the scene is written
         for old_i, new_i in zip(meta["instances"], new):
             for g_old, g_new in zip(old_i["grasps"], new_i["grasps"]):
-                changes[0] += 1
-                changes[1] += (not g_old["collision_free"]) and g_new["collision_free"]
-                changes[2] += g_old["collision_free"] and not g_new["collision_free"]
-                changes[3] += g_old["on_top"] != g_new["on_top"]
+                grasps += 1
+                freed += (not g_old["collision_free"]) and g_new["collision_free"]
+                blocked += g_old["collision_free"] and not g_new["collision_free"]
+                on_top += g_old["on_top"] != g_new["on_top"]
                 g_old["collision_free"], g_old["on_top"] = g_new["collision_free"], g_new["on_top"]
         meta["grasp_labels"] = GRASP_LABELS_VERSION
         tmp = path.with_name(f".meta.json.{os.getpid()}.tmp")
         tmp.write_text(json.dumps(meta, indent=1))
         os.replace(tmp, path)
         stats.relabelled += 1
-        stats.grasps += changes[0]
-        stats.blocked_to_free += changes[1]
-        stats.free_to_blocked += changes[2]
-        stats.on_top_changed += changes[3]
+        stats.grasps += grasps
+        stats.blocked_to_free += freed
+        stats.free_to_blocked += blocked
+        stats.on_top_changed += on_top
+
+
+def _centres(inst: dict) -> list[tuple[float, float]]:
+    return [(round(g["center_px"][0], 1), round(g["center_px"][1], 1)) for g in inst["grasps"]]
 
 
 def scene_dirs(root: Path, splits) -> list[Path]:
@@ -128,7 +126,9 @@ def run(cfg: DictConfig) -> RelabelStats:
 
     root = Path(str(cfg.root))
     if not root.is_dir():
-        raise FileNotFoundError(f"root={root} does not exist; pass a data set written by python -m sim_datagen")
+        raise FileNotFoundError(
+            f"root={root} does not exist; pass a data set written by python -m sim_datagen"
+        )
     dirs = scene_dirs(root, cfg.splits)
     shard, n_shards = int(cfg.shard_id), int(cfg.num_shards)
     dirs = [d for i, d in enumerate(dirs) if i % n_shards == shard][: cfg.limit or None]
@@ -149,9 +149,11 @@ def main(cfg: DictConfig) -> None:
         stats = run(cfg)
     except FileNotFoundError as err:
         sys.exit(f"error: {err}")
-    print(f"relabelled {stats.relabelled} of {stats.scenes} scenes ({stats.skipped_current} already at grasp_labels="
-          f"{GRASP_LABELS_VERSION}); {stats.grasps} grasps: {stats.blocked_to_free} blocked -> collision-free, "
-          f"{stats.free_to_blocked} collision-free -> blocked, {stats.on_top_changed} on_top changed")
+    print(
+        f"relabelled {stats.relabelled} of {stats.scenes} scenes ({stats.skipped_current} already at grasp_labels="
+        f"{GRASP_LABELS_VERSION}); {stats.grasps} grasps: {stats.blocked_to_free} blocked -> collision-free, "
+        f"{stats.free_to_blocked} collision-free -> blocked, {stats.on_top_changed} on_top changed"
+    )
     for b in stats.bad:
         print(f"  left as it was: {b}")
     if stats.bad:

@@ -145,10 +145,11 @@ def score_targets(
                                            decode_overrides=check.decode_overrides)
                 if res:
                     top1 = res[0]
-                    ordered, why = order_by_finger_clearance(list(res), t.mask, depth, K, check)
-                    slid = ordered[0] not in list(res)  # every candidate blocked, the pick slid along its jaws
+                    cands = list(res)
+                    ordered, why = order_by_finger_clearance(cands, t.mask, depth, K, check)
+                    slid = ordered[0] not in cands  # every candidate blocked, the pick slid along its jaws
                     rec["depth_check"] = {"n_candidates": len(res), "n_free": sum(not w for w in why) - slid,
-                                          "pick_rank": -1 if slid else list(res).index(ordered[0]),
+                                          "pick_rank": -1 if slid else cands.index(ordered[0]),
                                           "slid": slid, "pick_block": why[0]}  # fmt: skip
                     if t.positives:
                         rec["net_top1_rect_correct"] = bool(

@@ -46,7 +46,7 @@ from inference.sim.gripper import (
     load_gripper_params,
 )
 from sim_datagen.catalog import DrugSpec, load_catalog
-from sim_datagen.cell import MJ_TO_CV, CellParams, Look, Placement, body_name, build_cell_spec
+from sim_datagen.cell import CellParams, body_name, build_cell_spec, scene_from_meta
 
 import mujoco  # noqa: E402  isort: skip
 
@@ -196,23 +196,8 @@ def rebuild_scene(
     scene_dir = Path(scene_dir)
     meta = _read_meta(scene_dir)
     root = scene_dir.parent
-    cat = _catalog(root)
-    placements = []
-    for k, inst in enumerate(meta["instances"], start=1):
-        if inst["group_id"] != k:
-            raise DataError(
-                f"{scene_dir}/meta.json: instances must be numbered 1..n (got {inst['group_id']} at {k})"
-            )
-        if inst["class"] not in cat:
-            raise DataError(
-                f"{scene_dir}/meta.json: class {inst['class']!r} is not in the catalog {sorted(cat)}"
-            )
-        pose = inst["pose"]
-        placements.append(Placement(cat[inst["class"]], tuple(pose["position_m"]), tuple(pose["quat_wxyz"])))
+    placements, look = scene_from_meta(meta, _catalog(root), f"{scene_dir}/meta.json")
     T_cam = np.asarray(meta["camera"]["T_world_cam"], float)
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, (T_cam[:3, :3] @ MJ_TO_CV).reshape(-1))
-    look = Look(cam_pos=tuple(T_cam[:3, 3]), cam_quat=tuple(q))
     spec = build_cell_spec(placements, _cell_params(root), look)
     gp = gripper_params or _gripper_cached(*_stamp(DEFAULT_CONFIG))
     top = max((pl.pos[2] + pl.spec.bounding_radius_m for pl in placements), default=0.0)
