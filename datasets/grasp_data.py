@@ -77,6 +77,7 @@ class TargetRecord:
     patch: np.ndarray | None = None  # (h, w, 3) uint8, fill outside the mask (context form: all pixels)
     patch_mask: np.ndarray | None = None  # (h, w) bool
     patch_depth: np.ndarray | None = None  # (h, w) float32 m, NaN outside
+    labels_version: int = 1  # meta.json ``grasp_labels`` (sim_datagen.grasps.GRASP_LABELS_VERSION; absent = 1)
 
 
 @dataclass
@@ -148,7 +149,7 @@ def scene_targets(
         rec = TargetRecord(
             scene_dir=scene_dir, group_id=int(inst["group_id"]), cls=str(inst["class"]),
             positives=[grasp_label(g) for g in grasps if is_positive(g)], n_grasps=len(grasps),
-            center=mask_center(mask),
+            center=mask_center(mask), labels_version=int(meta.get("grasp_labels", 1)),
         )  # fmt: skip
         if with_pixels:
             ys, xs = np.nonzero(mask)
@@ -299,7 +300,10 @@ class GraspDataModule(L.LightningDataModule):
             return ""
         counts = ",".join(f"{k}={len(v)}" for k, v in self.items.items())
         form = f"{self.form}+context{self.context_px}" if self.context_px else self.form
-        return f"{self.root.parent.name}/{self.root.name}@{split_files_digest(self.root)} ({form}: {counts})"
+        recs = [r for v in self.items.values() for it in v for r in (it if isinstance(it, list) else [it])]
+        labels = "+".join(f"v{k}" for k in sorted({r.labels_version for r in recs})) or "v?"
+        return (f"{self.root.parent.name}/{self.root.name}@{split_files_digest(self.root)} ({form}: {counts}; "
+                f"grasp labels {labels})")
 
     def _limit(self, split: str) -> int | None:
         lim = self.limit_scenes

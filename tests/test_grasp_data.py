@@ -217,9 +217,25 @@ def test_context_dataset_items(scenes):
     item = dm.dataset("train")[0]
     assert item["image"].shape == (4, 64, 64) and set(np.unique(item["image"][3].numpy())) <= {0.0, 1.0}
     assert "context6" in dm.data_version
+    assert "grasp labels v1)" in dm.data_version  # these metas carry no grasp_labels: version 1
     # the training augmentation keeps the context too (it once re-filled everything outside the mask after
     # the warp, so the net trained on masked crops and was validated on context crops)
     x = dm.dataset("train", train=True)[0]["image"].numpy()
     rgb, target = x[:3], x[3] > 0.5
     fill = rgb[:, 0, 0][:, None]  # the corner is beyond the context box: fill
     assert (np.abs(rgb[:, ~target] - fill) > 1e-6).any(axis=0).sum() > 50
+
+
+def test_data_version_names_the_grasp_labels_version(tmp_path):
+    """The model card's data_version says which grasp labels (sim_datagen.grasps.GRASP_LABELS_VERSION) a net learnt."""
+    import json
+
+    root = make_grasp_scenes(tmp_path / "set", n=3)
+    metas = sorted(root.glob("*/meta.json"))
+    for i, path in enumerate(metas):
+        meta = json.loads(path.read_text())
+        meta["grasp_labels"] = 2 if i else 1
+        path.write_text(json.dumps(meta))
+    dm = GraspDataModule(str(root), size=64, num_workers=0)
+    dm.setup()
+    assert dm.data_version.endswith("grasp labels v1+v2)")  # a half-relabelled set shows as mixed
