@@ -90,3 +90,22 @@ def test_row_counts_every_scene_and_resumes(scenes, tmp_path):
     assert s["acc"] == 0.5 and s["acc_top1"] == 0.0 and s["n"] == 2 and s["stages"]["grasp"]["median_ms"] == 3.0
     again = run_row(None, ids, rc, cache, "row")  # every scene cached: nothing is run again
     assert [r["outcome"] for r in again] == ["correct", "no_grasp"]
+
+
+def test_row_redoes_scenes_judged_against_other_grasp_labels(scenes, tmp_path):
+    """A cached verdict made before the set was relabelled (meta.json grasp_labels changed) is not resumed."""
+    import json
+
+    from omegaconf import OmegaConf
+
+    root, by_id = scenes
+    rc = OmegaConf.create({"data_root": str(root), "split": "train", "match_iou": 0.5})
+    ids = ["scene_000000", "scene_000001"]
+    cache = tmp_path / "row.jsonl"
+    first = run_row(FakePipeline(by_id), ids, rc, cache, "row")
+    stale = [dict(r, outcome="rect_miss", correct=False, grasp_labels=99) for r in first]
+    cache.write_text("".join(json.dumps(r) + "\n" for r in stale))
+    again = run_row(FakePipeline(by_id), ids, rc, cache, "row")  # the cached lines name labels v99: redone
+    assert [r["outcome"] for r in again] == ["correct", "no_grasp"]
+    assert all(r["grasp_labels"] == json.loads((root / r["scene"] / "meta.json").read_text()).get("grasp_labels", 1)
+               for r in again)  # fmt: skip

@@ -162,11 +162,20 @@ def judge_pick(targets: list, mask: np.ndarray | None, grasp, match_iou: float =
     return rec | {"correct": ok, "outcome": "correct" if ok else "rect_miss"}
 
 
+def _labels_version(scene_dir: Path) -> int | None:
+    """The scene's meta.json ``grasp_labels`` (absent = 1); None when it cannot be read (the scene is redone)."""
+    try:
+        return int(json.loads((scene_dir / "meta.json").read_text()).get("grasp_labels", 1))
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
 def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
     """One record per scene (cached lines reused), the pick judged and the stage timings."""
     from inference.camera import Frame
     from inference.pipeline import NothingFound
 
+    root = Path(str(rc.data_root))
     done = {}
     if cache.is_file():
         for line in cache.read_text().splitlines():
@@ -175,9 +184,11 @@ def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
                 done[r["scene"]] = r
             except (json.JSONDecodeError, KeyError):
                 continue  # a line cut by a kill: that scene is redone
+    # a line judged against other grasp labels (the set relabelled since: python -m sim_datagen.relabel) is redone
+    done = {k: r for k, r in done.items() if r.get("grasp_labels", 1) == _labels_version(root / k)}
     todo = [s for s in scenes if s not in done]
     with open(cache, "a") as fh:
-        for st in tqdm(iter_scenes(Path(str(rc.data_root)), rc.split, ids=todo), total=len(todo), desc=desc, unit="scene",
+        for st in tqdm(iter_scenes(root, rc.split, ids=todo), total=len(todo), desc=desc, unit="scene",
                        disable=None):  # fmt: skip
             meta = json.loads((st.scene_dir / "meta.json").read_text())
             cam = meta["camera"]
@@ -185,7 +196,7 @@ def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
             frame = Frame(st.rgb, depth, np.asarray(cam["K"], float), np.asarray(cam["T_world_cam"], float))
             pipe.camera = ReplayCamera(frame)
             t0 = time.perf_counter()
-            rec = {"scene": st.scene_dir.name}
+            rec = {"scene": st.scene_dir.name, "grasp_labels": int(meta.get("grasp_labels", 1))}
             timings: dict[str, float] = {}
             p = None
             try:
