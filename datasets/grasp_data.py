@@ -29,7 +29,7 @@ from datasets.grasp_crop import letterbox_scene, mask_center, network_input
 from datasets.grasp_maps import GraspLabel, render_aga_maps, render_grconv_maps
 from datasets.grasp_transforms import GraspAugConfig, apply_grasp_augment, build_grasp_augment
 from datasets.labelme import load_labelme
-from datasets.scene_io import read_depth_png, read_meta, read_rgb_png
+from datasets.scene_io import grasp_labels_version, read_depth_png, read_meta, read_rgb_png
 from datasets.splits import read_split, split_files_digest
 
 log = logging.getLogger(__name__)
@@ -77,7 +77,7 @@ class TargetRecord:
     patch: np.ndarray | None = None  # (h, w, 3) uint8, fill outside the mask (context form: all pixels)
     patch_mask: np.ndarray | None = None  # (h, w) bool
     patch_depth: np.ndarray | None = None  # (h, w) float32 m, NaN outside
-    labels_version: int = 1  # meta.json ``grasp_labels`` (sim_datagen.grasps.GRASP_LABELS_VERSION; absent = 1)
+    labels_version: int = 1  # datasets.scene_io.grasp_labels_version of its meta.json
 
 
 @dataclass
@@ -149,7 +149,7 @@ def scene_targets(
         rec = TargetRecord(
             scene_dir=scene_dir, group_id=int(inst["group_id"]), cls=str(inst["class"]),
             positives=[grasp_label(g) for g in grasps if is_positive(g)], n_grasps=len(grasps),
-            center=mask_center(mask), labels_version=int(meta.get("grasp_labels", 1)),
+            center=mask_center(mask), labels_version=grasp_labels_version(meta),
         )  # fmt: skip
         if with_pixels:
             ys, xs = np.nonzero(mask)

@@ -96,6 +96,12 @@ def _number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
+def grasp_labels_version(meta: dict) -> int:
+    """meta.json ``grasp_labels``: the version of the rule that labelled the scene's grasps
+    (``sim_datagen.grasps.GRASP_LABELS_VERSION``); a scene written before the field has version 1."""
+    return int(meta.get("grasp_labels", 1))
+
+
 def read_meta(path: str | Path) -> dict:
     """``meta.json`` -> its dict, after checking every field the readers use (the message names the field)."""
     path = Path(path)

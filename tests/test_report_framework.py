@@ -74,13 +74,17 @@ class FakePipeline:
         return [positive_grasp(p.st)]
 
 
-def test_row_counts_every_scene_and_resumes(scenes, tmp_path):
-    root, by_id = scenes
+def _row_args(root, tmp_path):
+    """run_row's report config, the two scenes of the fixture and a cache file."""
     from omegaconf import OmegaConf
 
     rc = OmegaConf.create({"data_root": str(root), "split": "train", "match_iou": 0.5})
-    ids = ["scene_000000", "scene_000001"]
-    cache = tmp_path / "row.jsonl"
+    return rc, ["scene_000000", "scene_000001"], tmp_path / "row.jsonl"
+
+
+def test_row_counts_every_scene_and_resumes(scenes, tmp_path):
+    root, by_id = scenes
+    rc, ids, cache = _row_args(root, tmp_path)
     recs = run_row(FakePipeline(by_id), ids, rc, cache, "row")
     assert [r["outcome"] for r in recs] == ["correct", "no_grasp"]
     assert [r["top1_outcome"] for r in recs] == ["no_positive", "no_grasp"]  # top-ranked drug 2 has no positive
@@ -96,12 +100,8 @@ def test_row_redoes_scenes_judged_against_other_grasp_labels(scenes, tmp_path):
     """A cached verdict made before the set was relabelled (meta.json grasp_labels changed) is not resumed."""
     import json
 
-    from omegaconf import OmegaConf
-
     root, by_id = scenes
-    rc = OmegaConf.create({"data_root": str(root), "split": "train", "match_iou": 0.5})
-    ids = ["scene_000000", "scene_000001"]
-    cache = tmp_path / "row.jsonl"
+    rc, ids, cache = _row_args(root, tmp_path)
     first = run_row(FakePipeline(by_id), ids, rc, cache, "row")
     stale = [dict(r, outcome="rect_miss", correct=False, grasp_labels=99) for r in first]
     cache.write_text("".join(json.dumps(r) + "\n" for r in stale))

@@ -32,6 +32,7 @@ from tqdm import tqdm
 
 from datasets.errors import ConfigError, DataError
 from datasets.grasp_data import read_depth_m
+from datasets.scene_io import grasp_labels_version
 from datasets.splits import read_split
 from evaluation.grasp_metrics import rectangle_correct
 from evaluation.reports.grasp import as_rect, iter_scenes, write_atomic
@@ -163,9 +164,9 @@ def judge_pick(targets: list, mask: np.ndarray | None, grasp, match_iou: float =
 
 
 def _labels_version(scene_dir: Path) -> int | None:
-    """The scene's meta.json ``grasp_labels`` (absent = 1); None when it cannot be read (the scene is redone)."""
+    """``grasp_labels_version`` of the scene's meta.json; None when it cannot be read (the scene is redone)."""
     try:
-        return int(json.loads((scene_dir / "meta.json").read_text()).get("grasp_labels", 1))
+        return grasp_labels_version(json.loads((scene_dir / "meta.json").read_text()))
     except (OSError, ValueError, AttributeError):
         return None
 
@@ -196,7 +197,7 @@ def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
             frame = Frame(st.rgb, depth, np.asarray(cam["K"], float), np.asarray(cam["T_world_cam"], float))
             pipe.camera = ReplayCamera(frame)
             t0 = time.perf_counter()
-            rec = {"scene": st.scene_dir.name, "grasp_labels": int(meta.get("grasp_labels", 1))}
+            rec = {"scene": st.scene_dir.name, "grasp_labels": grasp_labels_version(meta)}
             timings: dict[str, float] = {}
             p = None
             try:
