@@ -431,3 +431,20 @@ def grasp_rectangle(g: Grasp2D, jaw_px: float | None = None) -> np.ndarray:
     a, b = g.width_px / 2, (jaw_px or g.jaw_size_px or g.width_px / 2) / 2
     pts = [c - a * d - b * n, c + a * d - b * n, c + a * d + b * n, c - a * d + b * n]
     return np.asarray(pts + pts[:1])
+
+
+def finger_wall_contact(g3: Grasp3D, tray_size_m, clearance_m: float, finger_m: tuple[float, float]) -> str:
+    """Why the open fingers of ``g3`` would touch a tray wall ("" if they do not): the finger footprints (pad
+    width ``finger_m[0]`` along TCP x, thickness ``finger_m[1]`` along TCP y, at +-(opening + thickness) / 2)
+    must keep ``clearance_m`` inside the inner walls of the tray (``tray_size_m``, centred at the world origin)."""
+    T = g3.T_world_tcp
+    x, y = T[:3, 0], T[:3, 1]
+    w, t = finger_m
+    half = np.array(tray_size_m, float) / 2 - clearance_m
+    for side in (-1.0, 1.0):
+        c = T[:3, 3] + side * y * (g3.opening_m + t) / 2
+        for sx, sy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
+            p = c + sx * x * w / 2 + sy * y * t / 2
+            if abs(p[0]) > half[0] or abs(p[1]) > half[1]:
+                return f"a finger would touch the tray wall (corner at ({p[0]:.3f}, {p[1]:.3f}) m)"
+    return ""

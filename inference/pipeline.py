@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -37,6 +37,7 @@ from .grasp_pose import (
     Grasp3D,
     GraspPoseError,
     JawGeometry,
+    finger_wall_contact,
     footprint_world,
     grasp_to_world,
     top_tilt_deg,
@@ -74,7 +75,7 @@ class Target:
     instance: Instance | None
     grasp2d: Grasp2D
     grasp3d: Grasp3D | None = None
-    source: str = "net"  # where the grasp came from: "net" (the grasp net, or the oracle) | "depth_top" (top_grasp)
+    source: str = "net"  # "net" (the grasp net, or the oracle) | "depth_top" (top_grasp) | "wall_turn" (turned)
 
 
 def _pick_oracle_grasp(inst: Instance) -> Grasp2D | None:
@@ -149,6 +150,7 @@ class Pipeline:
         self.min_insertion_m = float(g.get("min_insertion_m", 0.0))
         self.jaw = JawGeometry(top_continuation_m=float(g.get("top_continuation_m", 0.0)))
         self.top_fallback = TopFallback.from_config(g)
+        self.wall_turn = bool(g.get("wall_turn", False))
         self.finger_m = (float(g.get("pad_width_m", 0.02)), float(g.get("finger_thickness_m", 0.01)))
         self.jaw_class_check = bool(g.get("jaw_class_check", False)) and self.perception != "oracle"
         self.jaw_pad_press_m = float(g.get("jaw_pad_press_m", 0.0007))
@@ -367,11 +369,18 @@ class Pipeline:
             grasps = self._grasps_on(p, inst)
             if not grasps:
                 reasons.append(f"{self._name(inst)}: no grasp")
-            n_reasons = len(reasons)
+            n_reasons, walled = len(reasons), []
             for g in grasps:
                 g3 = posed(inst, g, None if inst is None else inst.mask)
                 if g3 is not None:
                     return Target(idx, inst, g, g3), self._timings(t0, t_pose)
+                walled += [g] if "tray wall" in reasons[-1] else []
+            if self.wall_turn and inst is not None and self.perception != "oracle":
+                for g in walled:  # ours: the same centre, the jaws turned a quarter (closing along the wall)
+                    turned = replace(g, angle_rad=(g.angle_rad + math.pi / 2) % math.pi)
+                    g3 = posed(inst, turned, inst.mask)
+                    if g3 is not None:
+                        return Target(idx, inst, turned, g3, "wall_turn"), self._timings(t0, t_pose)
             # every net candidate closed along the drug's length (GraspPoseError)
             spans_only = all("along the jaw-closing line" in r for r in reasons[n_reasons:])
             found = None
@@ -459,22 +468,10 @@ class Pipeline:
                 f"{1000 * self.min_insertion_m:.0f} mm): something under a finger")  # fmt: skip
 
     def _near_wall(self, g3: Grasp3D) -> str:
-        """Why the open fingers would touch a tray wall ("" if they do not): the finger footprints (pad width
-        along TCP x, thickness along TCP y, at +-(opening + thickness) / 2) must keep ``wall_clearance_m``
-        inside the tray's inner walls."""
+        """Why the open fingers would touch a tray wall ("" if they do not; ``grasp_pose.finger_wall_contact``)."""
         if self.tray_size_m is None:
             return ""
-        T = g3.T_world_tcp
-        x, y = T[:3, 0], T[:3, 1]
-        w, t = self.finger_m
-        half = np.array(self.tray_size_m, float) / 2 - self.wall_clearance_m
-        for side in (-1.0, 1.0):
-            c = T[:3, 3] + side * y * (g3.opening_m + t) / 2
-            for sx, sy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
-                p = c + sx * x * w / 2 + sy * y * t / 2
-                if abs(p[0]) > half[0] or abs(p[1]) > half[1]:
-                    return f"a finger would touch the tray wall (corner at ({p[0]:.3f}, {p[1]:.3f}) m)"
-        return ""
+        return finger_wall_contact(g3, self.tray_size_m, self.wall_clearance_m, self.finger_m)
 
     @staticmethod
     def _name(inst: Instance | None) -> str:

@@ -2,7 +2,7 @@
 
     python scripts/make_weights.py [--seed 12] [--n-scenes 3000] [--fp16 auto|always|never] [--dry-run]
 
-Hours of CPU (the recipes: 20 + 45 + 70 minutes of training, plus data and test passes); resumable. See
+Hours of CPU (the recipes: 20 + 45 + 70 + 70 minutes of training, plus data and test passes); resumable. See
 ``training/weights.py``.
 """
 

@@ -109,3 +109,37 @@ def test_row_redoes_scenes_judged_against_other_grasp_labels(scenes, tmp_path):
     assert [r["outcome"] for r in again] == ["correct", "no_grasp"]
     assert all(r["grasp_labels"] == json.loads((root / r["scene"] / "meta.json").read_text()).get("grasp_labels", 1)
                for r in again)  # fmt: skip
+
+
+def test_row_redoes_scenes_judged_with_other_models(scenes, tmp_path):
+    """A cached verdict of another model card (retrained, swapped, or not recorded) is not resumed; the same card's
+    is."""
+    import json
+
+    root, by_id = scenes
+    rc, ids, cache = _row_args(root, tmp_path)
+    first = run_row(FakePipeline(by_id), ids, rc, cache, "row", models={"grasp": "iaffga.json:aaaa"})
+    assert all(r["models"] == {"grasp": "iaffga.json:aaaa"} for r in first)
+    same = run_row(None, ids, rc, cache, "row", models={"grasp": "iaffga.json:aaaa"})  # cached: nothing re-run
+    assert [r["outcome"] for r in same] == ["correct", "no_grasp"]
+    stale = [dict(r, outcome="rect_miss", correct=False) for r in first]
+    cache.write_text("".join(json.dumps(r) + "\n" for r in stale))
+    again = run_row(FakePipeline(by_id), ids, rc, cache, "row", models={"grasp": "iaffga_scene.json:bbbb"})
+    assert [r["outcome"] for r in again] == ["correct", "no_grasp"]
+    assert all(r["models"] == {"grasp": "iaffga_scene.json:bbbb"} for r in again)
+
+
+def test_card_signature_changes_with_the_card_and_extra_cards_fall_back_to_the_shipped_folder(tmp_path):
+    from evaluation.reports import framework
+    from inference.model_dir import SHIPPED_DIR
+
+    card = tmp_path / "iaffga.json"
+    card.write_text('{"input": {"form": "scene"}}')
+    sig = framework.card_signature({"grasp": card})
+    assert sig["grasp"].startswith("iaffga.json:") and framework.card_form(card) == "scene"
+    card.write_text('{"input": {"form": "crop"}}')
+    assert framework.card_signature({"grasp": card}) != sig and framework.card_form(card) == "crop"
+    assert framework._card_path(tmp_path, "iaffga.json") == card  # in the folder: that one
+    assert framework._card_path(tmp_path, "nowhere.json") == tmp_path / "nowhere.json"  # the missing-card error names it
+    shipped = SHIPPED_DIR / "srcnn.json"
+    assert framework._card_path(tmp_path, shipped.name) == shipped  # absent from the folder: the shipped one

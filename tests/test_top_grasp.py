@@ -100,3 +100,42 @@ def test_a_bad_fallback_mode_is_a_config_error():
     cell = FakeCell([("Ban", 0.0, 0.0, 0.0)])
     with pytest.raises(ValueError, match="top_fallback"):
         build_pipeline(load_config(["pipeline.grasp.top_fallback=always"]), cell, cell.layout)
+
+
+def _standing_cylinder(diameter=0.035, height=0.075):
+    """Depth of an upright cylinder (round top) at the world origin, and its top's mask."""
+    uu, vv = np.meshgrid(np.arange(640, dtype=float), np.arange(480, dtype=float))
+    x, y = (uu - K[0, 2]) * (0.65 - height) / K[0, 0], -(vv - K[1, 2]) * (0.65 - height) / K[1, 1]
+    top = np.hypot(x, y) <= diameter / 2
+    return np.where(top, 0.65 - height, 0.65), top
+
+
+@pytest.mark.parametrize("wall_turn", [False, True])
+def test_a_candidate_into_the_tray_wall_is_turned_a_quarter(wall_turn):
+    """A round top 8 mm from the +x wall: the net closes along x (a finger into the wall); with
+    ``grasp.wall_turn`` the same centre closing along y (along the wall) is tried and taken."""
+    from fake_cell import FakeCell
+
+    from inference.camera import Frame
+    from inference.grasp_pose import Grasp2D
+    from inference.pipeline import NothingFound, Perception
+    from inference.run import build_pipeline, load_config
+    from inference.selection import Instance
+
+    cell = FakeCell([("Yun", 0.0, 0.0, 0.0)])
+    pipe = build_pipeline(load_config(["perception=oracle", f"pipeline.grasp.wall_turn={wall_turn}"]), cell,
+                          cell.layout)  # fmt: skip
+    pipe.perception, pipe.tray_size_m = "learned", (2 * (0.0175 + 0.008), 0.4)
+    depth, mask = _standing_cylinder()
+    ys, xs = np.nonzero(mask)
+    pipe._grasps_on = lambda p, inst: [Grasp2D((float(xs.mean()), float(ys.mean())), 0.0, 30.0, 0.9)]
+    frame = Frame(np.zeros((*depth.shape, 3), np.uint8), depth.astype(np.float32), K, T)
+    p = Perception(frame, frame.rgb, [Instance(mask, "Yun", 0.9)], None, [0])
+    if not wall_turn:
+        with pytest.raises(NothingFound, match="tray wall"):
+            pipe.choose_target(p)
+        return
+    target, _ = pipe.choose_target(p)
+    assert target.source == "wall_turn" and abs(math.cos(target.grasp2d.angle_rad)) < 1e-9
+    jaw_line = target.grasp3d.T_world_tcp[:3, 1]  # the fingers close along TCP y: now along the wall (world y)
+    assert abs(jaw_line[1]) > 0.999 and abs(target.grasp3d.width_m - 0.035) < 0.01  # across the diameter

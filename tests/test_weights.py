@@ -215,8 +215,9 @@ def test_make_weights_dry_run_prints_every_step_and_resumes(tmp_path, capsys):
                        "hydra/launcher=joblib")  # fmt: skip
     assert "-m training model=srcnn experiment=sr_default" in cmds[1] and f"data.root={plan.data}" in cmds[1]
     assert "model=yolo_easb experiment=seg_recipe45" in cmds[2] and cmds[2].endswith("last.ckpt")  # resumed
-    assert not any("model=iaffga" in c for c in cmds)  # finished: test metrics logged
-    assert [c.split()[1] for c in cmds[3:]] == ["training.export"] * 3
+    assert not any(c.endswith("experiment=grasp_cpu") or "experiment=grasp_cpu data.root" in c for c in cmds)  # finished
+    assert "model=iaffga experiment=grasp_cpu data.form=scene" in cmds[3]  # Table 4's scene-trained net
+    assert [c.split()[1] for c in cmds[4:]] == ["training.export"] * 4
     out = capsys.readouterr().out
     assert "train iaffga:" in out and "is finished" in out and f"copied into {plan.out}/" in out
     assert not plan.out.exists()

@@ -16,9 +16,7 @@ models: {}                  # e.g. {grasp: iaffga.json}: overrides of pipeline.m
 threads: 2                  # onnxruntime intra-op threads (Table 4 time per frame on 2 threads)
 match_iou: 0.5              # a selected mask is a drug when its IoU with that drug's visible mask is >= this
 rows:                       # row name -> conf/pipeline/<name>.yaml, or {pipeline, models: {role: card}}
-  IAFFGA:                   # the letterboxed full scene: a crop-trained net (data.form=crop) sees drugs at half
-    pipeline: grasp_only    # scale there; report.rows.IAFFGA.models.grasp=<card> scores a data.form=scene net
-    models: {grasp: null}
+  IAFFGA: grasp_only        # the letterboxed full scene; the pipeline names the scene-trained iaffga_scene.json
   YOLO-EASB + IAFFGA: no_sr
   SRCNN (frame) + YOLO-EASB + IAFFGA: paper
   SRCNN (crop) + YOLO-EASB + IAFFGA: sr_crop

@@ -17,11 +17,13 @@ the selected mask (>= ``match_iou``), or, with segmentation off, the drug under 
 a grasp, a selected mask that is no drug, or a drug with no positive rectangle counts as a miss; the denominator
 is every test scene. **Time per frame**: wall ms per stage (median / p95) on ``threads`` onnxruntime threads.
 
-Per-scene results are cached in ``<report_dir>/<pipeline>.jsonl``: a re-run resumes.
+Per-scene results are cached in ``<report_dir>/<pipeline>.jsonl``: a re-run resumes, and redoes the lines judged
+against other grasp labels or with other model cards (``card_signature``).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -87,7 +89,8 @@ def row_spec(row) -> tuple[str, dict]:
 
 
 def needed_models(pipeline_name: str, rc, row_models: dict | None = None) -> dict[str, Path]:
-    """The model cards a row needs: {role: card path}, from ``rc.models_dir``, ``rc.models`` and the row's own."""
+    """The model cards a row needs: {role: card path}, from ``rc.models_dir``; the names of the pipeline's own
+    ``models`` (e.g. ``grasp_only``: the scene-trained ``iaffga_scene.json``), then ``rc.models``, then the row's."""
     cfg = compose("infer", [f"pipeline={pipeline_name}"]).pipeline
     stages = cfg.get("stages") or {}
     where = (stages.get("sr") or {}).get("where", "off")
@@ -97,8 +100,38 @@ def needed_models(pipeline_name: str, rc, row_models: dict | None = None) -> dic
     if where not in (False, None, "off"):
         need.add("sr")
     root = Path(resolve_models_dir(rc.models_dir))
-    names = {**MODEL_KEYS, **dict(rc.get("models") or {}), **(row_models or {})}
-    return {k: Path(names[k]) if Path(names[k]).is_absolute() else root / names[k] for k in sorted(need)}
+    own = {k: str(v) for k, v in dict(cfg.get("models") or {}).items() if k in MODEL_KEYS and v}  # the pipeline's
+    names = {**MODEL_KEYS, **own, **dict(rc.get("models") or {}), **(row_models or {})}
+    return {k: _card_path(root, names[k]) for k in sorted(need)}
+
+
+def _card_path(root: Path, name: str) -> Path:
+    """``name`` as given when absolute; else in ``root``, or, when ``root`` lacks it, in the shipped ``weights/``
+    (a row's extra card, e.g. the scene-trained ``iaffga_scene.json``, beside a user's own three models)."""
+    if Path(name).is_absolute():
+        return Path(name)
+    if not (root / name).is_file():
+        try:
+            from inference.model_dir import SHIPPED_DIR
+        except ImportError:
+            return root / name
+        if (SHIPPED_DIR / name).is_file():
+            return SHIPPED_DIR / name
+    return root / name
+
+
+def card_signature(cards: dict[str, Path]) -> dict[str, str]:
+    """{role: "<card file name>:<sha1 of the card, 12 hex>"}: which models judged a cached Table 4 line (a card is
+    rewritten by every export, so a retrained or swapped model changes it)."""
+    return {k: f"{p.name}:{hashlib.sha1(p.read_bytes()).hexdigest()[:12]}" for k, p in sorted(cards.items())}
+
+
+def card_form(card: Path) -> str:
+    """The grasp card's input form (crop | scene; "?" when the card cannot say)."""
+    try:
+        return str(json.loads(card.read_text()).get("input", {}).get("form", "?"))
+    except (OSError, ValueError, AttributeError):
+        return "?"
 
 
 def missing_models(rc) -> list[str]:
@@ -171,8 +204,9 @@ def _labels_version(scene_dir: Path) -> int | None:
         return None
 
 
-def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
-    """One record per scene (cached lines reused), the pick judged and the stage timings."""
+def run_row(pipe, scenes, rc, cache: Path, desc: str, models: dict[str, str] | None = None) -> list[dict]:
+    """One record per scene (cached lines reused), the pick judged and the stage timings. ``models``: the row's
+    ``card_signature``; a cached line judged with other models (or with none recorded) is redone."""
     from inference.camera import Frame
     from inference.pipeline import NothingFound
 
@@ -187,6 +221,8 @@ def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
                 continue  # a line cut by a kill: that scene is redone
     # a line judged against other grasp labels (the set relabelled since: python -m sim_datagen.relabel) is redone
     done = {k: r for k, r in done.items() if r.get("grasp_labels", 1) == _labels_version(root / k)}
+    if models is not None:  # ... and so is a line of other models (a retrained or swapped card)
+        done = {k: r for k, r in done.items() if r.get("models") == models}
     todo = [s for s in scenes if s not in done]
     with open(cache, "a") as fh:
         for st in tqdm(iter_scenes(root, rc.split, ids=todo), total=len(todo), desc=desc, unit="scene",
@@ -198,6 +234,8 @@ def run_row(pipe, scenes, rc, cache: Path, desc: str) -> list[dict]:
             pipe.camera = ReplayCamera(frame)
             t0 = time.perf_counter()
             rec = {"scene": st.scene_dir.name, "grasp_labels": grasp_labels_version(meta)}
+            if models is not None:
+                rec["models"] = models
             timings: dict[str, float] = {}
             p = None
             try:
@@ -265,9 +303,10 @@ def render(rows: dict[str, dict], rc, n_scenes: int) -> str:
         "the 3-D grasp (capture excluded), median / p95. *Predict* judges the grasp the pipeline would execute (the "
         "first of its ranked targets and top-k grasps that passes the 3-D pose, stroke and tray-wall checks); "
         "*top-1 before the 3-D checks* judges the detector's best grasp on the top-ranked target (the rectangle "
-        "metric alone). IAFFGA alone runs the grasp net on the letterboxed scene: a net trained on target crops "
-        "(`data.form=crop`) sees drugs at half their crop scale there; score a scene-trained net (`data.form=scene`) "
-        "with `report.rows.IAFFGA.models.grasp=<its card>`.",
+        "metric alone). IAFFGA alone runs its grasp net on the letterboxed scene: the shipped `iaffga_scene` is "
+        "the same recipe trained on that form (`data.form=scene`); a net trained on target crops (`data.form=crop`) "
+        "sees drugs at half their crop scale there (the models table below names each row's cards and the form "
+        "its grasp net was trained on).",
         "",
         "| Method | pipeline | Predict (%) | correct / scenes | top-1 before the 3-D checks (%) | time / s (median) "
         "| p95 / s |",
@@ -284,6 +323,12 @@ def render(rows: dict[str, dict], rc, n_scenes: int) -> str:
     for name, r in rows.items():
         o = r["summary"]["outcomes"]
         lines.append(f"| {name} | " + " | ".join(str(o.get(k, 0)) for k in OUTCOMES) + " |")
+    lines += ["", "**Models per row** (card files; the grasp net's training input form)", "",
+              "| Method | segmenter | grasp (form) | sr |", "|---|---|---|---|"]  # fmt: skip
+    for name, r in rows.items():
+        names = {k: f"`{Path(v).name}`" for k, v in r.get("models", {}).items()}
+        lines.append(f"| {name} | {names.get('segmenter', '-')} | {names.get('grasp', '-')} "
+                     f"({r.get('grasp_form', '?')}) | {names.get('sr', '-')} |")  # fmt: skip
     lines += ["", "**Per-stage wall ms (median / p95)**", "", "| Method | " + " | ".join(STAGES) + " |",
               "|---" * (len(STAGES) + 1) + "|"]  # fmt: skip
     for name, r in rows.items():
@@ -351,8 +396,12 @@ def run(cfg: DictConfig) -> Path:
     for name, row in rc.rows.items():
         pipe_name, row_models = row_spec(row)
         pipe = build_pipeline(pipe_name, rc, row_models)
-        records = run_row(pipe, scenes, rc, out / f"{pipe_name}.jsonl", desc=str(name))
-        rows[str(name)] = {"pipeline": str(pipe_name), "summary": summarise_row(records)}
+        cards = needed_models(pipe_name, rc, row_models)
+        sig = card_signature(cards)
+        records = run_row(pipe, scenes, rc, out / f"{pipe_name}.jsonl", desc=str(name), models=sig)
+        rows[str(name)] = {"pipeline": str(pipe_name), "summary": summarise_row(records),
+                           "models": {k: str(p) for k, p in cards.items()}, "model_signature": sig,
+                           "grasp_form": card_form(cards["grasp"])}  # fmt: skip
         s = rows[str(name)]["summary"]
         print(f"{name}: {100 * s['acc']:.1f} % ({s['correct']}/{s['n']}), {s['total_ms'].get('median', 0):.0f} ms/frame")
     write_atomic(out / "framework.json", json.dumps({"rows": rows, "n_scenes": len(scenes)}, indent=2))

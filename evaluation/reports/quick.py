@@ -53,6 +53,8 @@ def make_models(out: Path) -> Path:
     net = {"_target_": "training.models.affga.AFFGANet", "depth": 18, "backbone_width": 0.125, "width": 0.0625}
     grasp = GraspModule(net=net, size=GRASP_SIZE).eval()
     _write_card(out, "iaffga", grasp.export_onnx(out, "iaffga"))
+    scene = GraspModule(net=net, size=GRASP_SIZE, form="scene").eval()  # Table 4's "IAFFGA alone" row
+    _write_card(out, "iaffga_scene", scene.export_onnx(out, "iaffga_scene"))
     for name, node in (
         ("srcnn", {"_target_": "training.models.srcnn.ImprovedSRCNN", "d": 8, "s": 4, "m": 1}),
         ("srcnn_original", {"_target_": "training.models.srcnn.OriginalSRCNN", "n1": 8, "n2": 4}),
