@@ -17,7 +17,7 @@ class Attempt:
     detail: str = ""
     target_class: str | None = None
     target_group: int | None = None
-    grasp_source: str | None = None  # "net" | "depth_top" (Target.source)
+    grasp_source: str | None = None  # "net" | "depth_top" | "wall_turn" (Target.source)
     held_group: int | None = None
     held_class: str | None = None
     lift_m: float | None = None

@@ -72,8 +72,9 @@ def _lost_row(episodes: list[dict], n_ok: int, n_att: int) -> str:
         f"{100 * ok / max(n_att, 1):.1f} % |"
 
 
-def _from_depth(attempts: list[dict]) -> str:
-    tried = [a for a in attempts if a.get("grasp_source") == "depth_top" and a.get("executed")]
+def _from_source(attempts: list[dict], source: str) -> str:
+    """Succeeded / executed grasps whose target came from ``source`` (``Target.source``)."""
+    tried = [a for a in attempts if a.get("grasp_source") == source and a.get("executed")]
     return f"{sum(1 for a in tried if a['success'])}/{len(tried)}"
 
 
@@ -157,7 +158,9 @@ def summarise(run_dir: str | Path, classes: list[str], title: str = "PharmaGrasp
         "machine, the simulator's render excluded), median / max | "
         + (f"{np.median(cleared_thinking):.2f} / {np.max(cleared_thinking):.2f} min |" if cleared else "- |"),
         f"| grasps from the depth's own candidate (pipeline.grasp.top_fallback): succeeded / tried | "
-        f"{_from_depth(attempts)} |",
+        f"{_from_source(attempts, 'depth_top')} |",
+        f"| grasps turned a quarter off the tray wall (pipeline.grasp.wall_turn): succeeded / tried | "
+        f"{_from_source(attempts, 'wall_turn')} |",
         f"| pushes (inference.push): moved the drug / tried | {n_moved}/{n_push} |",
         f"| simulation speed (sim s / wall s, rendering and perception included) | {sim_s / max(wall_s, 1e-9):.2f} |",
         f"| loop errors (unexpected exceptions) | {sum(e.get('loop_errors', 0) for e in episodes)} |",

@@ -19,7 +19,7 @@ from training.segmentation import SegmentationModule
 from training.super_resolution import SuperResolutionModule
 from training.weights import Plan, build, finalise_card, to_fp16
 
-SHIPPED = ("srcnn", "yolo_easb", "iaffga")
+SHIPPED = ("srcnn", "yolo_easb", "iaffga", "iaffga_scene")
 TINY_GRASP = {"_target_": "training.models.affga.AFFGANet", "depth": 18, "backbone_width": 0.125, "width": 0.0625}
 
 
@@ -224,7 +224,7 @@ def test_make_weights_dry_run_prints_every_step_and_resumes(tmp_path, capsys):
 
 
 def test_shipped_weights_load_and_match_their_cards():
-    """weights/ holds the three shipped models, each loads in onnxruntime and matches its card (with provenance).
+    """weights/ holds the four shipped models, each loads in onnxruntime and matches its card (with provenance).
     Fails until the weights are committed (`make weights`)."""
     missing = [f"{n}{s}" for n in SHIPPED for s in (".onnx", ".json") if not (SHIPPED_DIR / f"{n}{s}").is_file()]
     assert not missing, f"weights/ lacks {missing}: run `make weights` and commit weights/"

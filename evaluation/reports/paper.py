@@ -97,7 +97,8 @@ def requirements(name: str, rc, out: Path) -> tuple[list[str], dict]:
         what = {"segmenter": "segmenter", "grasp": "grasp", "sr": "sr"}
         for m in missing_models(rc.sections.framework):
             role, path = m.split(": ", 1)
-            missing.append(f"`{path}` ({role}): `{cmd[what[role]]}`")
+            key = "grasp_scene" if role == "grasp" and Path(path).stem == "iaffga_scene" else what[role]
+            missing.append(f"`{path}` ({role}): `{cmd.get(key, cmd[what[role]])}`")
     elif name == "picking":
         from evaluation.reports.picking import missing_models
 
