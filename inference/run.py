@@ -123,6 +123,34 @@ def load_config(overrides=()) -> DictConfig:
         return compose(config_name="infer", overrides=list(overrides))
 
 
+RUN_SHAPE_KEYS = ("episodes", "seed", "out", "progress", "record", "strip", "resume", "threads")  # not outcomes
+
+
+def _flat(d, prefix: str = "") -> dict:
+    out = {}
+    for k, v in (d or {}).items():
+        out |= _flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v}
+    return out
+
+
+def check_resume(out: Path, cfg: DictConfig) -> None:
+    """A resumed ``out`` must hold episodes of the same settings: raises ConfigError naming the keys that differ
+    from ``out/config.yaml`` (the run-shape keys, e.g. ``episodes`` and ``seed``, may change)."""
+    old_file = out / "config.yaml"
+    if not (old_file.is_file() and read_jsonl(out / "episodes.jsonl")):
+        return
+    old = _flat(OmegaConf.to_container(OmegaConf.load(old_file), resolve=False))
+    new = _flat(OmegaConf.to_container(cfg, resolve=False))
+    differ = sorted(k for k in old.keys() | new.keys() if k.split(".")[0] not in RUN_SHAPE_KEYS
+                    and old.get(k) != new.get(k))  # fmt: skip
+    if differ:
+        shown = ", ".join(f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in differ[:5])
+        raise ConfigError(
+            f"out={out} holds episodes run with other settings ({shown}{', ...' if len(differ) > 5 else ''}); "
+            "resuming would mix them: use a new out=, or delete its episodes.jsonl and attempts.jsonl"
+        )
+
+
 def run(cfg: DictConfig) -> Path:
     os.environ.setdefault("OMP_NUM_THREADS", str(cfg.threads))
     import cv2
@@ -130,6 +158,8 @@ def run(cfg: DictConfig) -> Path:
     cv2.setNumThreads(int(cfg.threads))
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
+    if cfg.resume:
+        check_resume(out, cfg)
     (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
     seeds = [int(cfg.seed) + k for k in range(int(cfg.episodes))]
     done = {e["seed"] for e in read_jsonl(out / "episodes.jsonl")} if cfg.resume else set()

@@ -143,3 +143,18 @@ def test_card_signature_changes_with_the_card_and_extra_cards_fall_back_to_the_s
     assert framework._card_path(tmp_path, "nowhere.json") == tmp_path / "nowhere.json"  # the missing-card error names it
     shipped = SHIPPED_DIR / "srcnn.json"
     assert framework._card_path(tmp_path, shipped.name) == shipped  # absent from the folder: the shipped one
+
+
+def test_pipeline_signature_follows_the_pipeline_settings_but_not_its_model_names(monkeypatch):
+    from omegaconf import OmegaConf
+
+    from evaluation.reports import framework
+
+    settings = {"grasp": {"wall_turn": False}, "models": {"grasp": "iaffga.json"}}
+    monkeypatch.setattr(framework, "compose", lambda *a, **k: OmegaConf.create({"pipeline": settings}))
+    before = framework.pipeline_signature("paper")
+    assert before.startswith("paper:") and framework.pipeline_signature("paper") == before
+    settings["models"]["grasp"] = "other.json"  # the card signature covers the models
+    assert framework.pipeline_signature("paper") == before
+    settings["grasp"]["wall_turn"] = True  # a changed default: the cached lines are redone
+    assert framework.pipeline_signature("paper") != before

@@ -22,3 +22,20 @@ def test_clear_time_with_perception_adds_each_look_less_the_render(tmp_path):
     thinking = next(line for line in md.splitlines() if "perception wall time added" in line)
     assert "1.00 / 1.00 / 1.00 min" in clear
     assert "1.10 / 1.10 min" in thinking  # 60 s + 2 x 3 s
+
+
+def test_a_resume_under_other_settings_is_refused_naming_the_key(tmp_path):
+    import pytest
+    from omegaconf import OmegaConf
+
+    from datasets.errors import ConfigError
+    from inference.run import check_resume, load_config
+
+    cfg = load_config([f"out={tmp_path}", "episodes=25", "seed=0"])
+    (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    check_resume(tmp_path, cfg)  # no finished episode yet: nothing to mix
+    _write(tmp_path / "episodes.jsonl", [{"seed": 0}])
+    check_resume(tmp_path, load_config([f"out={tmp_path}", "episodes=50", "seed=25"]))  # the run's shape may change
+    flipped = not bool(cfg.pipeline.grasp.wall_turn)
+    with pytest.raises(ConfigError, match="pipeline.grasp.wall_turn"):
+        check_resume(tmp_path, load_config([f"out={tmp_path}", f"pipeline.grasp.wall_turn={flipped}"]))

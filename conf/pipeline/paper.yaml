@@ -43,9 +43,10 @@ grasp:
                               # after the net's candidates all closed along the drug's length (span) | after any
                               # failure (any) | never (off; span with top_continuation_m 0.004 tied, any lost)
   top_fallback_tolerance_m: 0.004
-  wall_turn: false            # not in the paper, learned perception: a net candidate whose finger would touch a tray
+  wall_turn: true             # not in the paper, learned perception: a net candidate whose finger would touch a tray
                               # wall is tried again at the same centre, the jaws turned a quarter (closing along
-                              # the wall: a round top, a lying cylinder's end caps); measured in the README
+                              # the wall: a round top, a lying cylinder's end caps). 50 learned seeds, off / on:
+                              # 97.6 / 97.0 % grasp success, 100 / 74 pushes, trays over 1.5 min 9 / 4 (README)
   jaw_class_check: true       # learned perception: once closed, the jaw gap can re-name the target (ours: the
                               # segmenter's Niuhuang/Vitamin E confusion is 5 mm apart at the jaws); false = off
   jaw_pad_press_m: 0.0007     # gap = drug width - this (pads press in; measured on the cell's four cylinders)

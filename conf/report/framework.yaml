@@ -15,6 +15,9 @@ models_dir: null            # null: models/ when it holds every card, else the s
 models: {}                  # e.g. {grasp: iaffga.json}: overrides of pipeline.models
 threads: 2                  # onnxruntime intra-op threads (Table 4 time per frame on 2 threads)
 match_iou: 0.5              # a selected mask is a drug when its IoU with that drug's visible mask is >= this
+pipeline_overrides:         # Hydra overrides every row's pipeline is composed with. Table 4 judges the paper's
+  - pipeline.grasp.wall_turn=false  # method by labelled rectangles; the wall turn (ours, on in the cell) picks
+                            # drugs along the wall whose labels hold no positive (README, "turned a quarter")
 rows:                       # row name -> conf/pipeline/<name>.yaml, or {pipeline, models: {role: card}}
   IAFFGA: grasp_only        # the letterboxed full scene; the pipeline names the scene-trained iaffga_scene.json
   YOLO-EASB + IAFFGA: no_sr

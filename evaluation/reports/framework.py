@@ -18,7 +18,8 @@ a grasp, a selected mask that is no drug, or a drug with no positive rectangle c
 is every test scene. **Time per frame**: wall ms per stage (median / p95) on ``threads`` onnxruntime threads.
 
 Per-scene results are cached in ``<report_dir>/<pipeline>.jsonl``: a re-run resumes, and redoes the lines judged
-against other grasp labels or with other model cards (``card_signature``).
+against other grasp labels, with other model cards (``card_signature``) or under other pipeline settings
+(``pipeline_signature``).
 """
 
 from __future__ import annotations
@@ -126,6 +127,15 @@ def card_signature(cards: dict[str, Path]) -> dict[str, str]:
     return {k: f"{p.name}:{hashlib.sha1(p.read_bytes()).hexdigest()[:12]}" for k, p in sorted(cards.items())}
 
 
+def pipeline_signature(pipeline_name: str, overrides=()) -> str:
+    """The signature "<pipeline>:<sha1 of its composed settings, 12 hex>" (the model names left out: ``card_signature`` covers
+    them): a cached Table 4 line judged under other pipeline settings (a changed default) is redone."""
+    cfg = compose("infer", [f"pipeline={pipeline_name}", *overrides]).pipeline
+    cfg = OmegaConf.to_container(cfg, resolve=True)
+    cfg.pop("models", None)
+    return f"{pipeline_name}:{hashlib.sha1(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:12]}"
+
+
 def card_form(card: Path) -> str:
     """The grasp card's input form (crop | scene; "?" when the card cannot say)."""
     try:
@@ -145,12 +155,17 @@ def missing_models(rc) -> list[str]:
     return out
 
 
+def _overrides(rc) -> list[str]:
+    """``report.pipeline_overrides``: the Hydra overrides every row's pipeline is composed with."""
+    return [str(o) for o in (rc.get("pipeline_overrides") or [])]
+
+
 def build_pipeline(pipeline_name: str, rc, row_models: dict | None = None):
     """A learned-perception ``Pipeline`` of ``conf/pipeline/<pipeline_name>.yaml`` without a robot."""
     from inference.pipeline import Pipeline
     from sim_datagen.catalog import load_catalog
 
-    cfg = compose("infer", [f"pipeline={pipeline_name}", "perception=learned"])
+    cfg = compose("infer", [f"pipeline={pipeline_name}", "perception=learned", *_overrides(rc)])
     pcfg = OmegaConf.to_container(cfg.pipeline, resolve=True)
     pcfg["perception"] = "learned"
     cards = needed_models(pipeline_name, rc, row_models)
@@ -306,7 +321,8 @@ def render(rows: dict[str, dict], rc, n_scenes: int) -> str:
         "metric alone). IAFFGA alone runs its grasp net on the letterboxed scene: the shipped `iaffga_scene` is "
         "the same recipe trained on that form (`data.form=scene`); a net trained on target crops (`data.form=crop`) "
         "sees drugs at half their crop scale there (the models table below names each row's cards and the form "
-        "its grasp net was trained on).",
+        "its grasp net was trained on)." + (f" Every row's pipeline composed with `{' '.join(_overrides(rc))}`"
+                                            " (report.pipeline_overrides)." if _overrides(rc) else ""),
         "",
         "| Method | pipeline | Predict (%) | correct / scenes | top-1 before the 3-D checks (%) | time / s (median) "
         "| p95 / s |",
@@ -397,7 +413,7 @@ def run(cfg: DictConfig) -> Path:
         pipe_name, row_models = row_spec(row)
         pipe = build_pipeline(pipe_name, rc, row_models)
         cards = needed_models(pipe_name, rc, row_models)
-        sig = card_signature(cards)
+        sig = {**card_signature(cards), "pipeline": pipeline_signature(pipe_name, _overrides(rc))}
         records = run_row(pipe, scenes, rc, out / f"{pipe_name}.jsonl", desc=str(name), models=sig)
         rows[str(name)] = {"pipeline": str(pipe_name), "summary": summarise_row(records),
                            "models": {k: str(p) for k, p in cards.items()}, "model_signature": sig,
