@@ -30,7 +30,7 @@ commands:                    # how each missing input is made (printed in the re
     checkpoint=<run>/checkpoints/best-*.ckpt out={models_dir} name=yolo_easb"
   grasp: "make weights, or: python -m training model=iaffga experiment=grasp_cpu; python -m training.export
     checkpoint=<run>/checkpoints/best-*.ckpt out={models_dir} name=iaffga"
-  grasp_scene: "make weights, or: python -m training model=iaffga experiment=grasp_cpu data.form=scene; python -m
+  iaffga_scene: "make weights, or: python -m training model=iaffga experiment=grasp_cpu data.form=scene; python -m
     training.export checkpoint=<run>/checkpoints/best-*.ckpt out={models_dir} name=iaffga_scene"
   sr: "make weights, or: python -m training model=srcnn experiment=sr_default; python -m training.export
     checkpoint=<run>/checkpoints/best-*.ckpt out={models_dir} name=srcnn"

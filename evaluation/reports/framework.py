@@ -130,7 +130,7 @@ def card_signature(cards: dict[str, Path]) -> dict[str, str]:
 def pipeline_signature(pipeline_name: str, overrides=()) -> str:
     """The signature "<pipeline>:<sha1 of its composed settings, 12 hex>" (the model names left out: ``card_signature`` covers
     them): a cached Table 4 line judged under other pipeline settings (a changed default) is redone."""
-    cfg = compose("infer", [f"pipeline={pipeline_name}", *overrides]).pipeline
+    cfg = compose("infer", [f"pipeline={pipeline_name}", "perception=learned", *overrides]).pipeline  # as run
     cfg = OmegaConf.to_container(cfg, resolve=True)
     cfg.pop("models", None)
     return f"{pipeline_name}:{hashlib.sha1(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:12]}"

@@ -94,11 +94,9 @@ def requirements(name: str, rc, out: Path) -> tuple[list[str], dict]:
     elif name == "framework":
         from evaluation.reports.framework import missing_models
 
-        what = {"segmenter": "segmenter", "grasp": "grasp", "sr": "sr"}
         for m in missing_models(rc.sections.framework):
-            role, path = m.split(": ", 1)
-            key = "grasp_scene" if role == "grasp" and Path(path).stem == "iaffga_scene" else what[role]
-            missing.append(f"`{path}` ({role}): `{cmd.get(key, cmd[what[role]])}`")
+            role, path = m.split(": ", 1)  # a command named after the card (e.g. iaffga_scene), else the role's
+            missing.append(f"`{path}` ({role}): `{cmd.get(Path(path).stem, cmd[role])}`")
     elif name == "picking":
         from evaluation.reports.picking import missing_models
 
