@@ -185,3 +185,31 @@ def test_a_study_run_trained_in_pieces_counts_every_piece(tmp_path):
         "epoch,step,time/wall_min,val/rect_acc\n0,299,10.5,0.7\n0,300,,\n1,599,42.25,0.8\n1,600,,\n"
     )
     assert fit_minutes(tmp_path, 3.0) == 42.25
+
+
+def test_a_study_run_of_another_budget_is_refused_naming_its_folder(tmp_path):
+    """Table 3 averages only runs of the configured budget: a cached run trained under another one raises."""
+    from datasets.errors import ConfigError
+    from evaluation.reports.grasp_study import check_budget
+
+    budget = ["experiment=grasp_cpu", "++trainer.max_steps=5400"]
+    check_budget(tmp_path, budget)  # nothing trained yet
+    (tmp_path / "trained.json").write_text(json.dumps({"overrides": ["model=affga", *budget, "seed=0"]}))
+    check_budget(tmp_path, budget)
+    (tmp_path / "trained.json").write_text(json.dumps({"overrides": ["experiment=grasp_cpu", "++trainer.max_steps=1800"]}))
+    with pytest.raises(ConfigError, match=f"{tmp_path}.*max_steps=5400"):
+        check_budget(tmp_path, budget)
+
+
+def test_a_study_only_call_keeps_the_folders_main_model_scores(tmp_path):
+    """Training Table 3 in pieces into the paper report's grasp folder keeps its scores of the shipped model,
+    but never those of another data set or split."""
+    from evaluation.reports.grasp import earlier_main
+
+    path = tmp_path / "grasp.json"
+    assert earlier_main(path, {"data_root": "d", "split": "test"}) == {}
+    path.write_text(json.dumps({"data_root": "d", "split": "test", "main": {"rect_acc": 0.9}}))
+    assert earlier_main(path, {"data_root": "d", "split": "test"}) == {"main": {"rect_acc": 0.9}}
+    assert earlier_main(path, {"data_root": "other", "split": "test"}) == {}
+    path.write_text("{not json")
+    assert earlier_main(path, {"data_root": "d", "split": "test"}) == {}

@@ -18,15 +18,14 @@ study:                      # Table 3 rows; runs cached under <report_dir>/runs/
   models: [iaffga, affga, grconvnet]
   seeds: [0, 1]
   # one budget for every row: a fixed number of optimizer steps (the same samples seen), not wall clock, so a
-  # slower network or a busier machine does not get fewer updates. The first 1800 steps of the 70-min recipe
-  # (5253 steps), lr halved once at step 1044 as there: 14,400 crops, 1.8 epochs of the 8141. The shipped
-  # recipe run's validation curve had flattened by then (0.881 / 0.901 / 0.910 at steps 900 / 1200 / 1800,
-  # best 0.917 at 5100). Measured: the recipe's four halvings squeezed into 1800 steps left the curve at
-  # 0.41 / 0.61 / 0.58 at steps 300 / 600 / 900 (outputs/reports/grasp_table3_s1800/aborted_*). About 25 min
-  # a run at 2 threads; validated every 300 steps on 100 val scenes. (The first study here ran 150 steps: a
-  # learning-speed measure, README.)
-  budget: [experiment=grasp_cpu, trainer.max_time=null, ++trainer.max_steps=1800, trainer.val_check_interval=300,
-           "model.optim.milestones=[0.58]", "data.limit_scenes={train: null, val: 100, test: 100}"]
+  # slower network or a busier machine does not get fewer updates. 5400 steps (43,200 crops at batch 8)
+  # with the recipe's own lr halvings at 0.2/0.4/0.6/0.8 of the run: what the shipped 70-min recipe made on
+  # the Zen 2 host (5253 steps, best at 5100; the scene-form run's best was at step 5400). The earlier budget, its
+  # first 1800 steps (lr halved once at 1044), was measured not converged: none of the six curves had flattened
+  # and the seeds differed by 15-50 points (README, Table 3 on labels v1). Validated every 300 steps on 100 val
+  # scenes; ~45 min a run at 2 threads on a Zen 5 host.
+  budget: [experiment=grasp_cpu, trainer.max_time=null, ++trainer.max_steps=5400, trainer.val_check_interval=300,
+           "data.limit_scenes={train: null, val: 100, test: 100}"]
   limit_scenes: null        # test scenes scored per run (null: the whole split, as the main model)
   timing_targets: 20
   physical_targets: 100     # seeded subset of the positive test targets trialled per run (0 = none)

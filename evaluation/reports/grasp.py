@@ -313,6 +313,20 @@ def write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def earlier_main(path: Path, result: dict) -> dict:
+    """``{"main": ...}`` from an earlier ``grasp.json`` of the same data and split, else ``{}``: training the
+    Table 3 study in pieces (``report.study.models=[M] report.study.seeds=[S]``, no checkpoint) into the paper
+    report's folder must not erase that folder's scores of the shipped model."""
+    if not path.is_file():
+        return {}
+    try:
+        old = json.loads(path.read_text())
+    except ValueError:
+        return {}
+    same = all(old.get(k) == result[k] for k in ("data_root", "split"))
+    return {"main": old["main"]} if same and "main" in old else {}
+
+
 def run(cfg: DictConfig) -> Path:
     from evaluation.reports.grasp_render import render
 
@@ -323,6 +337,8 @@ def run(cfg: DictConfig) -> Path:
     if not (root / "splits" / f"{rc.split}.txt").is_file():
         raise DataError(f"report.data_root={root}: no splits/{rc.split}.txt (generate with python -m sim_datagen)")
     result: dict = {"data_root": str(root), "split": rc.split}
+    if not cfg.checkpoint:  # a study-only call (a Table 3 piece) keeps the folder's main-model part
+        result |= earlier_main(out / "grasp.json", result)
     if cfg.checkpoint:
         det = load_detector(cfg.checkpoint, out, "main", int(rc.threads))
         check = FingerCheck.from_config(rc.get("depth_check"))

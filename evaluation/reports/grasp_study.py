@@ -55,6 +55,7 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
         for seed in st.seeds:
             run_dir = out / "runs" / f"{model}_s{seed}"
             cache = run_dir / "eval.json"
+            check_budget(run_dir, budget)
             if cache.exists():
                 res = json.loads(cache.read_text())
                 res["train_min"] = fit_minutes(run_dir, res.get("train_min", float("nan")))
@@ -80,6 +81,21 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
             write_atomic(cache, json.dumps(res, indent=2, default=float))
             runs.setdefault(model, []).append(res)
     return {"budget": budget, "runs": runs, "aggregate": aggregate(runs)}
+
+
+def check_budget(run_dir: Path, budget: list[str]) -> None:
+    """A run trained under another ``report.study.budget`` is not a row of this table: raise, naming
+    its folder, rather than average it in."""
+    trained = run_dir / "trained.json"
+    if not trained.is_file():
+        return
+    done = set(json.loads(trained.read_text()).get("overrides", []))
+    missing = [b for b in budget if b not in done]
+    if missing:
+        from datasets.errors import ConfigError
+
+        raise ConfigError(f"{run_dir} was trained under another report.study.budget (lacks {missing}): move it "
+                          "away, or pass the budget it was trained with")
 
 
 def fit_minutes(run_dir: Path, fallback: float) -> float:
