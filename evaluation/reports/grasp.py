@@ -337,8 +337,6 @@ def run(cfg: DictConfig) -> Path:
     if not (root / "splits" / f"{rc.split}.txt").is_file():
         raise DataError(f"report.data_root={root}: no splits/{rc.split}.txt (generate with python -m sim_datagen)")
     result: dict = {"data_root": str(root), "split": rc.split}
-    if not cfg.checkpoint:  # a study-only call (a Table 3 piece) keeps the folder's main-model part
-        result |= earlier_main(out / "grasp.json", result)
     if cfg.checkpoint:
         det = load_detector(cfg.checkpoint, out, "main", int(rc.threads))
         check = FingerCheck.from_config(rc.get("depth_check"))
@@ -382,6 +380,8 @@ def run(cfg: DictConfig) -> Path:
                 f.write(json.dumps(r) + "\n")
         sample_figure(records, root, out / "samples.png")
         result["main"] = main
+    else:  # a study-only call (a Table 3 piece) keeps the folder's main-model part
+        result |= earlier_main(out / "grasp.json", result)
     if rc.study.enabled:
         from evaluation.reports.grasp_study import run_study
 

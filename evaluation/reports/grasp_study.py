@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from datasets.errors import ConfigError
 from evaluation.reports.grasp import (
     load_detector,
     physical,
@@ -92,8 +93,6 @@ def check_budget(run_dir: Path, budget: list[str]) -> None:
     done = set(json.loads(trained.read_text()).get("overrides", []))
     missing = [b for b in budget if b not in done]
     if missing:
-        from datasets.errors import ConfigError
-
         raise ConfigError(f"{run_dir} was trained under another report.study.budget (lacks {missing}): move it "
                           "away, or pass the budget it was trained with")
 
