@@ -271,7 +271,7 @@ class SRImageDataset(Dataset):
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         lr, hr = self.pairs[i]
-        return {"lr": to_tensor(lr), "hr": to_tensor(hr)}
+        return {"lr": to_tensor(lr), "hr": to_tensor(hr), "index": i}
 
 
 # --------------------------------------------------------------------------- DataModule

@@ -191,7 +191,7 @@ class RunSummary(Callback):
     def on_validation_epoch_end(self, trainer, pl_module) -> None:
         if trainer.sanity_checking or trainer.state.fn != TrainerFn.FITTING:
             return
-        pl_module.log("time/wall_min", self.wall_seconds() / 60.0)
+        pl_module.log("time/wall_min", self.wall_seconds() / 60.0, sync_dist=True)
 
     def on_train_epoch_start(self, trainer, pl_module) -> None:
         self._t = time.perf_counter()
@@ -214,8 +214,8 @@ class RunSummary(Callback):
         self.seconds += self._epoch_seconds
         self.wait_seconds += self._epoch_wait
         if self._epoch_seconds > 0:
-            pl_module.log("train/img_per_s", self._epoch_images / self._epoch_seconds, on_epoch=True)
-            pl_module.log("train/data_wait_frac", self._epoch_wait / self._epoch_seconds, on_epoch=True)
+            pl_module.log("train/img_per_s", self._epoch_images / self._epoch_seconds, on_epoch=True, sync_dist=True)
+            pl_module.log("train/data_wait_frac", self._epoch_wait / self._epoch_seconds, on_epoch=True, sync_dist=True)
 
     def on_exception(self, trainer, pl_module, exception: BaseException) -> None:
         if isinstance(exception, KeyboardInterrupt) and trainer.state.fn == TrainerFn.FITTING:

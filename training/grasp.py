@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from datasets.errors import ConfigError
 from datasets.grasp_maps import GraspLabel
 from training.base import ExportableModule
+from training.distributed import from_rank_zero
 from training.losses.grasp_loss import AGALoss, GRConvLoss
 
 AGA_OUTPUTS = ("confidence", "angle", "width")
@@ -89,8 +90,8 @@ class GraspModule(ExportableModule):
         if t.max_steps and t.max_steps > 0:
             p = max(p, t.global_step / t.max_steps)
         timer = next((c for c in t.callbacks if isinstance(c, Timer)), None)
-        if timer is not None and timer._duration:
-            p = max(p, timer.time_elapsed("train") / timer._duration)
+        if timer is not None and timer._duration:  # rank 0's clock under DDP: every rank at the same lr
+            p = max(p, from_rank_zero(timer.time_elapsed("train") / timer._duration))
         return min(p, 1.0)
 
     def configure_optimizers(self):
@@ -112,8 +113,9 @@ class GraspModule(ExportableModule):
             loss, items = self.criterion(*self.net.forward_logits(x), batch)
         bs = x.shape[0]
         for k, v in items.items():
-            self.log(f"train/{k}_loss", v, on_step=True, on_epoch=True, batch_size=bs)
-        self.log("train/loss", loss.detach(), on_step=True, on_epoch=True, prog_bar=True, batch_size=bs)
+            self.log(f"train/{k}_loss", v, on_step=True, on_epoch=True, batch_size=bs, sync_dist=True)
+        self.log("train/loss", loss.detach(), on_step=True, on_epoch=True, prog_bar=True, batch_size=bs,
+                 sync_dist=True)
         return loss
 
     # ------------------------------------------------------------------------------------------ evaluation
@@ -130,7 +132,7 @@ class GraspModule(ExportableModule):
         return decode({k: v[i] for k, v in maps.items()}, self.kind, top_k, **self.decode_cfg)
 
     def on_validation_epoch_start(self) -> None:
-        self._eval = {"correct": 0, "n": 0}
+        self._eval = {}  # index of the target in the split -> top-1 correct (targets with a positive only)
 
     on_test_epoch_start = on_validation_epoch_start
 
@@ -145,8 +147,7 @@ class GraspModule(ExportableModule):
             preds.append(rects)
             if not gts:
                 continue
-            self._eval["n"] += 1
-            self._eval["correct"] += bool(rects) and rectangle_correct(rects[0], gts)
+            self._eval[int(batch["index"][i])] = bool(rects) and bool(rectangle_correct(rects[0], gts))
         if batch_idx == 0 and not self.trainer.sanity_checking:
             self._log_samples(batch, maps, preds, split)
 
@@ -157,10 +158,14 @@ class GraspModule(ExportableModule):
         self._eval_step(batch, batch_idx, "test")
 
     def _epoch_end(self, split: str) -> dict:
-        acc = self._eval["correct"] / max(self._eval["n"], 1)
-        self.log(f"{split}/rect_acc", acc, prog_bar=True)
-        self.log(f"{split}/n_targets", float(self._eval["n"]))
-        return {f"{split}/rect_acc": acc, f"{split}/n_targets": self._eval["n"]}
+        from training.distributed import gather_by_index
+
+        per_target = gather_by_index(self._eval)  # under DDP: every rank's targets (the whole split)
+        n = len(per_target)
+        acc = sum(per_target.values()) / max(n, 1)
+        self.log(f"{split}/rect_acc", acc, prog_bar=True, sync_dist=True)  # the same on every rank
+        self.log(f"{split}/n_targets", float(n), sync_dist=True)
+        return {f"{split}/rect_acc": acc, f"{split}/n_targets": n}
 
     def on_validation_epoch_end(self) -> None:
         if self.trainer.sanity_checking:

@@ -25,6 +25,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 from datasets.coco import CATEGORY_OFFSET, predictions_to_coco
 from datasets.seg_data import resolve_classes
 from training.base import ExportableModule
+from training.distributed import from_rank_zero
 from training.ema import ModelEMA
 from training.loggers import find_rerun
 from training.losses import YoloSegLoss
@@ -171,8 +172,8 @@ class SegmentationModule(ExportableModule):
         the fraction of that time budget spent (so a time-capped CPU run still anneals to lrf)."""
         p = epoch / max(int(self.trainer.max_epochs or 1), 1)
         timer = next((c for c in self.trainer.callbacks if isinstance(c, Timer)), None)
-        if timer is not None and timer._duration:
-            p = max(p, timer.time_elapsed("train") / timer._duration)
+        if timer is not None and timer._duration:  # rank 0's clock under DDP: every rank at the same lr
+            p = max(p, from_rank_zero(timer.time_elapsed("train") / timer._duration))
         return min(p, 1.0)
 
     def lr_factor(self, epoch: int) -> float:
@@ -239,8 +240,8 @@ class SegmentationModule(ExportableModule):
             self._last_opt_step = ni
         bs = batch["images"].shape[0]
         for name, v in zip(self.loss_names, items):
-            self.log(f"train/{name}_loss", v, on_step=True, on_epoch=True, batch_size=bs)
-        self.log("train/loss", items.sum(), on_step=True, on_epoch=True, prog_bar=True, batch_size=bs)
+            self.log(f"train/{name}_loss", v, on_step=True, on_epoch=True, batch_size=bs, sync_dist=True)
+        self.log("train/loss", items.sum(), on_step=True, on_epoch=True, prog_bar=True, batch_size=bs, sync_dist=True)
         self.log("train/lr", opt.optimizer.param_groups[1]["lr"], on_step=True, batch_size=bs)
         return loss.detach()
 
@@ -306,9 +307,26 @@ class SegmentationModule(ExportableModule):
         cats = [{"id": i + CATEGORY_OFFSET, "name": n} for i, n in enumerate(self.class_names)]
         return {"images": images, "annotations": anns, "categories": cats}
 
+    def _gather_eval(self) -> None:
+        """Under DDP: every rank's detections, so that the metrics are of the whole split
+        (``training.distributed``); one process: nothing to do."""
+        from training.distributed import gather_by_index, world_size
+
+        if world_size() == 1:
+            return
+        per_image: dict = {i: ([], []) for i in self._eval["seen"]}
+        for d in self._eval["dets"]:
+            per_image[d["image_id"] - 1][0].append(d)
+        for b in self._eval["boxes"]:
+            per_image[b["image_id"] - 1][1].append(b)
+        merged = gather_by_index(per_image)
+        self._eval = {"dets": [d for dets, _ in merged.values() for d in dets],
+                      "boxes": [b for _, boxes in merged.values() for b in boxes], "seen": set(merged)}  # fmt: skip
+
     def _eval_epoch_end(self, split: str) -> dict:
         from evaluation.coco_eval import evaluate
 
+        self._gather_eval()
         gt = self._ground_truth(split)
         m = evaluate(
             gt, self._eval["dets"], self.class_names, self.val_cfg["pr_conf"], self.val_cfg["max_det"]
@@ -324,8 +342,8 @@ class SegmentationModule(ExportableModule):
             if not math.isnan(ap):
                 metrics[f"{split}_ap50/{name}"] = ap
         main = f"{split}/mask_map50"
-        self.log(main, metrics[main], prog_bar=True)
-        self.log_dict({k: v for k, v in metrics.items() if k != main})
+        self.log(main, metrics[main], prog_bar=True, sync_dist=True)  # the same on every rank (_gather_eval)
+        self.log_dict({k: v for k, v in metrics.items() if k != main}, sync_dist=True)
         return metrics
 
     def on_validation_epoch_end(self) -> None:

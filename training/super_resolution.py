@@ -83,8 +83,7 @@ class SuperResolutionModule(ExportableModule):
         self.net = hydra.utils.instantiate(net_cfg, channels=1 if channels == "y" else 3, scale=self.scale)
         self.loss_fn = F.l1_loss if loss == "l1" else F.mse_loss
         self.card_extras: dict = {}
-        self._val_psnr: list[torch.Tensor] = []
-        self._val_bicubic: list[torch.Tensor] = []
+        self._val_psnr: dict[int, tuple[float, float]] = {}  # image index -> (PSNR-Y of the SR, of bicubic)
 
     # ------------------------------------------------------------------ forward in RGB
     def upscale(self, lr_rgb: torch.Tensor) -> torch.Tensor:
@@ -132,8 +131,9 @@ class SuperResolutionModule(ExportableModule):
         lr, hr = batch["lr"], batch["hr"]
         sr = self.upscale(lr)
         base = bicubic(lr, self.scale)
-        self._val_psnr.append(psnr_y(sr, hr, self.scale))
-        self._val_bicubic.append(psnr_y(base, hr, self.scale))
+        index = batch.get("index", torch.arange(len(lr)) + len(self._val_psnr)).tolist()
+        for i, p, b in zip(index, psnr_y(sr, hr, self.scale).tolist(), psnr_y(base, hr, self.scale).tolist()):
+            self._val_psnr[int(i)] = (p, b)
         if prefix == "val" and batch_idx == 0 and self.hparams.log_crops:
             self._log_crops(lr[0], base[0], sr[0], hr[0])
 
@@ -144,15 +144,16 @@ class SuperResolutionModule(ExportableModule):
         self._eval_step(batch, "test", batch_idx)
 
     def _end_epoch(self, prefix: str) -> None:
-        if not self._val_psnr:
+        from training.distributed import gather_by_index
+
+        per_image = gather_by_index(self._val_psnr)  # under DDP: every rank's images (the whole split)
+        self._val_psnr = {}
+        if not per_image:
             return
-        psnr = torch.cat(self._val_psnr).mean()
-        base = torch.cat(self._val_bicubic).mean()
-        self._val_psnr.clear()
-        self._val_bicubic.clear()
-        self.log(f"{prefix}/psnr", psnr, prog_bar=True)
-        self.log(f"{prefix}/psnr_bicubic", base)
-        self.log(f"{prefix}/psnr_gain", psnr - base, prog_bar=True)
+        psnr, base = (torch.tensor(v, dtype=torch.float64).mean().float() for v in zip(*per_image.values()))
+        self.log(f"{prefix}/psnr", psnr, prog_bar=True, sync_dist=True)  # the same on every rank
+        self.log(f"{prefix}/psnr_bicubic", base, sync_dist=True)
+        self.log(f"{prefix}/psnr_gain", psnr - base, prog_bar=True, sync_dist=True)
         if prefix == "val" and not self.trainer.sanity_checking:
             self._record_val(float(psnr), float(base))
 
