@@ -213,3 +213,28 @@ def test_a_study_only_call_keeps_the_folders_main_model_scores(tmp_path):
     assert earlier_main(path, {"data_root": "other", "split": "test"}) == {}
     path.write_text("{not json")
     assert earlier_main(path, {"data_root": "d", "split": "test"}) == {}
+
+
+def test_a_study_run_is_trained_by_one_process_at_a_time(tmp_path):
+    """Several processes share one report folder: a run another live process holds is skipped; a lock whose
+    process is gone is taken over; releasing leaves no lock."""
+    import os
+    import subprocess
+    import sys
+
+    from evaluation.reports.grasp_study import claim_run, release_run
+
+    run = tmp_path / "runs" / "iaffga_s1"
+    assert claim_run(run) == 0 and (run / ".lock").read_text() == str(os.getpid())
+    assert claim_run(run) == 0  # our own lock: still ours
+    release_run(run)
+    assert not (run / ".lock").exists()
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        (run / ".lock").write_text(str(holder.pid))
+        assert claim_run(run) == holder.pid  # a live process holds it
+    finally:
+        holder.kill()
+        holder.wait()
+    assert claim_run(run) == 0  # its process is gone: taken over
+    release_run(run)

@@ -29,6 +29,9 @@ study:                      # Table 3 rows; runs cached under <report_dir>/runs/
   limit_scenes: null        # test scenes scored per run (null: the whole split, as the main model)
   timing_targets: 20
   physical_targets: 100     # seeded subset of the positive test targets trialled per run (0 = none)
+  # time every run's exported model again in the aggregating call, one after the other (the fps column): a run
+  # is scored beside whatever trains at the time, and a network's speed depends on its architecture only
+  retime: true
 speed_configs:              # untrained networks timed in onnxruntime (decode included)
   affga_resnet18_cpu_default: {_target_: training.models.affga.AFFGANet, depth: 18, backbone_width: 0.25, width: 0.125}
   affga_resnet101_paper: {_target_: training.models.affga.AFFGANet, depth: 101, backbone_width: 1.0, width: 1.0}

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import time
 from pathlib import Path
 
@@ -46,7 +47,6 @@ def score_run(cfg: DictConfig, ckpt: Path, run_dir: Path, root: Path) -> dict:
 
 def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
     from datasets.grasp_data import GraspDataModule
-    from evaluation.reports.seg_ablation import best_checkpoint, resume_override, train_run
 
     GraspDataModule.keep_loaded = True  # every run trains on the same scenes: load them once
     st = cfg.report.study
@@ -62,26 +62,105 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
                 res["train_min"] = fit_minutes(run_dir, res.get("train_min", float("nan")))
                 runs.setdefault(model, []).append(res)
                 continue
-            trained = run_dir / "trained.json"
-            if trained.exists():
-                info = json.loads(trained.read_text())
-            else:
-                print(f"== training {model} seed {seed} -> {run_dir}")
-                threads = [f"torch_threads={cfg.torch_threads}"] if cfg.get("torch_threads") else []
-                t0 = time.time()
-                overrides = [f"model={model}", *budget, f"data.root={root}", *threads, f"seed={seed}", "test=false",
-                             *resume_override(run_dir)]  # a killed run resumes from its last.ckpt
-                ckpt = train_run(overrides, run_dir)
-                info = {"checkpoint": str(ckpt), "train_min": fit_minutes(run_dir, (time.time() - t0) / 60),
-                        "overrides": overrides,
-                        "uptime_after": uptime()}  # fmt: skip
-                write_atomic(trained, json.dumps(info, indent=2))
-            res = {"model": model, "seed": int(seed), **info}
-            res |= score_run(cfg, Path(info["checkpoint"]) if info.get("checkpoint") else best_checkpoint(run_dir),
-                             run_dir, root)  # fmt: skip
-            write_atomic(cache, json.dumps(res, indent=2, default=float))
-            runs.setdefault(model, []).append(res)
+            holder = claim_run(run_dir)
+            if holder:
+                print(f"== {run_dir} is being trained by process {holder}: skipped here (not in this table)")
+                continue
+            try:
+                runs.setdefault(model, []).append(train_and_score(cfg, run_dir, model, seed, budget, root))
+            finally:
+                release_run(run_dir)
+    if st.get("retime", True):
+        retime(cfg, out, root, runs)
     return {"budget": budget, "runs": runs, "aggregate": aggregate(runs)}
+
+
+def train_and_score(cfg: DictConfig, run_dir: Path, model: str, seed, budget: list[str], root: Path) -> dict:
+    """Train one study run (or resume it from its last.ckpt), score it, and write its ``eval.json``."""
+    from evaluation.reports.seg_ablation import best_checkpoint, resume_override, train_run
+
+    cache = run_dir / "eval.json"
+    trained = run_dir / "trained.json"
+    if trained.exists():
+        info = json.loads(trained.read_text())
+    else:
+        print(f"== training {model} seed {seed} -> {run_dir}")
+        threads = [f"torch_threads={cfg.torch_threads}"] if cfg.get("torch_threads") else []
+        t0 = time.time()
+        overrides = [f"model={model}", *budget, f"data.root={root}", *threads, f"seed={seed}", "test=false",
+                     *resume_override(run_dir)]  # a killed run resumes from its last.ckpt
+        ckpt = train_run(overrides, run_dir)
+        info = {"checkpoint": str(ckpt), "train_min": fit_minutes(run_dir, (time.time() - t0) / 60),
+                "overrides": overrides,
+                "uptime_after": uptime()}  # fmt: skip
+        write_atomic(trained, json.dumps(info, indent=2))
+    res = {"model": model, "seed": int(seed), **info}
+    res |= score_run(cfg, Path(info["checkpoint"]) if info.get("checkpoint") else best_checkpoint(run_dir),
+                     run_dir, root)  # fmt: skip
+    write_atomic(cache, json.dumps(res, indent=2, default=float))
+    return res
+
+
+def claim_run(run_dir: Path) -> int:
+    """Take ``run_dir`` for this process (its ``.lock`` holds our pid): 0 when taken, else the pid of the live
+    process that holds it. Several processes may then share one report folder without training one run twice;
+    a lock whose process is gone is taken over."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    lock = run_dir / ".lock"
+    for _ in range(3):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                pid = int(lock.read_text().strip() or 0)
+            except (OSError, ValueError):
+                pid = 0
+            if pid and pid != os.getpid() and _alive(pid):
+                return pid
+            lock.unlink(missing_ok=True)  # stale: its process is gone
+            continue
+        with os.fdopen(fd, "w") as f:
+            f.write(str(os.getpid()))
+        return 0
+    raise RuntimeError(f"{lock}: could not take the lock")
+
+
+def release_run(run_dir: Path) -> None:
+    lock = run_dir / ".lock"
+    try:
+        if int(lock.read_text().strip() or 0) == os.getpid():
+            lock.unlink()
+    except (OSError, ValueError):
+        pass
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def retime(cfg: DictConfig, out: Path, root: Path, runs: dict[str, list[dict]]) -> None:
+    """Time every run's exported model again, in this process, one after the other (``report.study.retime``):
+    the speed a run was scored with was taken beside whatever trained at the time, while a network's speed
+    depends on its architecture only. The aggregating call is the last one, when nothing else trains, so its fps
+    column is measured on a quiet machine (``uptime`` recorded); each run's own figure stays in its
+    ``eval.json``."""
+    from inference.grasp_detector import GraspDetector
+
+    rc, st = cfg.report, cfg.report.study
+    for model, rs in runs.items():
+        for res in rs:
+            card = out / "runs" / f"{model}_s{res['seed']}" / "models" / "model.json"
+            if not card.is_file():
+                continue
+            det = GraspDetector.from_card(card, threads=int(rc.threads))
+            res["speed_at_scoring"] = res.get("speed_at_scoring", res["speed"])
+            res["speed"] = time_detector(det, root, rc.split, int(st.timing_targets))
 
 
 def check_budget(run_dir: Path, budget: list[str]) -> None:
