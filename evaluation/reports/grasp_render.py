@@ -88,6 +88,10 @@ def render_study(s: dict) -> list[str]:
                  f"{fps_m:.1f} | {row['train_min'][0]:.1f} | {PAPER.get(model, '-')} |")  # fmt: skip
     L += ["", "mean ± s.d. over seeds (sample s.d.); physical trials on a seeded subset of the test targets "
           "(counts per run: " + ", ".join(f"{m}: {r.get('physical_n')}" for m, r in s["aggregate"].items()) + ").", ""]
+    loads = sorted({r["speed"].get("uptime", "?") for rs in s["runs"].values() for r in rs})
+    retimed = any("speed_at_scoring" in r for rs in s["runs"].values() for r in rs)
+    L += [("fps: every run's exported model timed again in this call, one after the other"
+           if retimed else "fps: as each run was scored") + f" (load: `{'`, `'.join(loads[-2:])}`).", ""]
     return L
 
 
