@@ -214,7 +214,7 @@ def test_make_weights_dry_run_prints_every_step_and_resumes(tmp_path, capsys):
     assert cmds[0] == (f"-m sim_datagen -m out={plan.data} n_scenes=30 seed=7 shard_id=range(0,2) num_shards=2 "
                        "hydra/launcher=joblib")  # fmt: skip
     assert "-m training model=srcnn experiment=sr_default" in cmds[1] and f"data.root={plan.data}" in cmds[1]
-    assert "model=yolo_easb experiment=seg_recipe45" in cmds[2] and cmds[2].endswith("last.ckpt")  # resumed
+    assert "model=yolo_easb experiment=seg_recipe90" in cmds[2] and cmds[2].endswith("last.ckpt")  # resumed
     assert not any(c.endswith("experiment=grasp_cpu") or "experiment=grasp_cpu data.root" in c for c in cmds)  # finished
     assert "model=iaffga experiment=grasp_cpu data.form=scene" in cmds[3]  # Table 4's scene-trained net
     assert [c.split()[1] for c in cmds[4:]] == ["training.export"] * 4

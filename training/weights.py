@@ -2,7 +2,7 @@
 
 1. a fresh synthetic set with a recorded seed and size (``python -m sim_datagen -m ... hydra/launcher=joblib``);
 2. the CPU defaults trained on it with their recipes, one after the other (each recipe uses the whole machine):
-   improved SRCNN ``experiment=sr_default``, YOLO-EASB ``experiment=seg_recipe45``, IAFFGA-Net ``experiment=grasp_cpu``
+   improved SRCNN ``experiment=sr_default``, YOLO-EASB ``experiment=seg_recipe90``, IAFFGA-Net ``experiment=grasp_cpu``
    on target crops (the pipeline's) and on the letterboxed scene (``data.form=scene``: Table 4's "IAFFGA alone");
 3. each best checkpoint exported (``python -m training.export``): the card records the recipe command, the data
    version, the git commit and the test metrics (``training.provenance``); this step adds the data set's seed, size
@@ -29,7 +29,7 @@ from pathlib import Path
 
 RECIPES = {  # weights/<name>.onnx <- python -m training <overrides> data.root=<the fresh set>
     "srcnn": ["model=srcnn", "experiment=sr_default"],
-    "yolo_easb": ["model=yolo_easb", "experiment=seg_recipe45"],
+    "yolo_easb": ["model=yolo_easb", "experiment=seg_recipe90"],  # the shipped model's recipe (its card)
     "iaffga": ["model=iaffga", "experiment=grasp_cpu"],
     "iaffga_scene": ["model=iaffga", "experiment=grasp_cpu", "data.form=scene"],  # Table 4's "IAFFGA alone" row
 }
