@@ -19,7 +19,7 @@ from training.segmentation import SegmentationModule
 from training.super_resolution import SuperResolutionModule
 from training.weights import Plan, build, finalise_card, to_fp16
 
-SHIPPED = ("srcnn", "yolo_easb", "iaffga", "iaffga_scene")
+SHIPPED = ("srcnn", "yolo_easb", "iaffga", "iaffga_scene", "srcnn_original")
 TINY_GRASP = {"_target_": "training.models.affga.AFFGANet", "depth": 18, "backbone_width": 0.125, "width": 0.0625}
 
 
@@ -217,14 +217,15 @@ def test_make_weights_dry_run_prints_every_step_and_resumes(tmp_path, capsys):
     assert "model=yolo_easb experiment=seg_recipe90" in cmds[2] and cmds[2].endswith("last.ckpt")  # resumed
     assert not any(c.endswith("experiment=grasp_cpu") or "experiment=grasp_cpu data.root" in c for c in cmds)  # finished
     assert "model=iaffga experiment=grasp_cpu data.form=scene" in cmds[3]  # Table 4's scene-trained net
-    assert [c.split()[1] for c in cmds[4:]] == ["training.export"] * 4
+    assert "model=srcnn_original experiment=sr_default trainer.max_time=null" in cmds[4]  # the SR claims' baseline
+    assert [c.split()[1] for c in cmds[5:]] == ["training.export"] * 5
     out = capsys.readouterr().out
     assert "train iaffga:" in out and "is finished" in out and f"copied into {plan.out}/" in out
     assert not plan.out.exists()
 
 
 def test_shipped_weights_load_and_match_their_cards():
-    """weights/ holds the four shipped models, each loads in onnxruntime and matches its card (with provenance).
+    """weights/ holds the five shipped models, each loads in onnxruntime and matches its card (with provenance).
     Fails until the weights are committed (`make weights`)."""
     missing = [f"{n}{s}" for n in SHIPPED for s in (".onnx", ".json") if not (SHIPPED_DIR / f"{n}{s}").is_file()]
     assert not missing, f"weights/ lacks {missing}: run `make weights` and commit weights/"

@@ -3,7 +3,8 @@
 1. a fresh synthetic set with a recorded seed and size (``python -m sim_datagen -m ... hydra/launcher=joblib``);
 2. the CPU defaults trained on it with their recipes, one after the other (each recipe uses the whole machine):
    improved SRCNN ``experiment=sr_default``, YOLO-EASB ``experiment=seg_recipe90``, IAFFGA-Net ``experiment=grasp_cpu``
-   on target crops (the pipeline's) and on the letterboxed scene (``data.form=scene``: Table 4's "IAFFGA alone");
+   on target crops (the pipeline's) and on the letterboxed scene (``data.form=scene``: Table 4's "IAFFGA alone"),
+   and the paper's original SRCNN (the baseline of the SR claims, same data and steps as the improved one);
 3. each best checkpoint exported (``python -m training.export``): the card records the recipe command, the data
    version, the git commit and the test metrics (``training.provenance``); this step adds the data set's seed, size
    and generation command;
@@ -32,6 +33,9 @@ RECIPES = {  # weights/<name>.onnx <- python -m training <overrides> data.root=<
     "yolo_easb": ["model=yolo_easb", "experiment=seg_recipe90"],  # the shipped model's recipe (its card)
     "iaffga": ["model=iaffga", "experiment=grasp_cpu"],
     "iaffga_scene": ["model=iaffga", "experiment=grasp_cpu", "data.form=scene"],  # Table 4's "IAFFGA alone" row
+    # the paper's original SRCNN (9-1-5), the baseline its improved SRCNN is claimed to beat: the same data and the
+    # same 5000 steps as srcnn (no wall-clock cap: it is slower per step), for report=paper's claims
+    "srcnn_original": ["model=srcnn_original", "experiment=sr_default", "trainer.max_time=null"],
 }
 MAX_MB = 40.0
 
