@@ -6,6 +6,9 @@ shard_id: 0                   # this process relabels scenes i with i % num_shar
 num_shards: 1
 max_visible_change: 0.01      # a re-render whose visible pixels differ more than this fraction is left alone
 force: false                  # redo scenes already at the current grasp_labels version
+grasps:                       # denser candidates than the set's (null: the set's own): the list is made again,
+  n_along: null               # and the old candidates must be among the new ones: n_along 3 -> 5, 7, ...
+  n_angles_unconstrained: null
 progress: true
 
 hydra:

@@ -11,6 +11,14 @@ LabelMe polygons are not touched; only each grasp's ``collision_free`` and ``on_
   ``max_visible_change`` of its ``visible_px``, or another grasp list) is reported and left as it was.
 - Each ``meta.json`` is replaced atomically (temp file, then rename); an interrupted run loses nothing and a
   re-run skips the scenes already at the current version (``force=true`` redoes them).
+
+**Denser grasp candidates** (``grasps.n_along=7``, ``grasps.n_angles_unconstrained=...``: any key of the set's
+``grasps`` config): the candidate list itself is made again with those parameters, so a set gains the positions
+between its old ones. The old candidates must be among the new ones (``n_along`` 3 -> 5, 7, ...: ``linspace``
+keeps its ends and its middle), a check that the re-render reproduces the scene; each scene records the
+parameters it was labelled with (``meta.json`` ``grasp_candidates``), and a re-run skips the scenes already at
+them. With three positions along a body and a 20 mm jaw, a correct grasp half-way between two labelled positions
+overlaps neither by IoU > 0.25, so the rectangle metric calls it wrong (README, "Grasp labels").
 """
 
 from __future__ import annotations
@@ -42,18 +50,26 @@ class RelabelStats:
     blocked_to_free: int = 0
     free_to_blocked: int = 0
     on_top_changed: int = 0
+    added: int = 0  # grasp candidates added (denser ``grasps.*`` than the scene had)
     bad: list[str] = field(default_factory=list)
 
 
 class Relabeller:
     """The data set's generator (config, catalog, renderer), used to label re-rendered scenes."""
 
-    def __init__(self, root: Path):
+    def __init__(self, root: Path, grasps: dict | None = None):
         cfg_path = root / "datagen_config.yaml"
         if not cfg_path.is_file():
             raise FileNotFoundError(f"{cfg_path} not found: root must be a data set written by sim_datagen")
         self.root = root
         self.cfg = OmegaConf.load(cfg_path)
+        self.set_candidates = candidate_params(self.cfg)  # what the set's scenes were written with
+        bad = sorted(set(grasps or {}) - set(self.cfg.grasps))
+        if bad:
+            raise KeyError(f"grasps: unknown key(s) {bad}; known: {sorted(self.cfg.grasps)}")
+        for k, v in (grasps or {}).items():
+            self.cfg.grasps[k] = v
+        self.candidates = candidate_params(self.cfg)  # what this relabel writes
         cat_path = root / "catalog.yaml"
         self.catalog = load_catalog(cat_path if cat_path.is_file() else self.cfg.sim.catalog)
         self.by_name = {s.short: s for s in self.catalog}
@@ -78,9 +94,11 @@ class Relabeller:
         path = scene_dir / "meta.json"
         meta = json.loads(path.read_text())
         stats.scenes += 1
-        if meta.get("grasp_labels") == GRASP_LABELS_VERSION and not force:
+        had = meta.get("grasp_candidates", self.set_candidates)
+        if meta.get("grasp_labels") == GRASP_LABELS_VERSION and had == self.candidates and not force:
             stats.skipped_current += 1
             return
+        regrasp = had != self.candidates
         new = self.labels(meta)
         for old_i, new_i in zip(meta["instances"], new, strict=True):
             vis = int(old_i["visible_px"])
@@ -88,17 +106,25 @@ class Relabeller:
                 raise ValueError(
                     f"instance {old_i['group_id']}: visible_px {vis} re-renders as {new_i['visible_px']}"
                 )
-            if _centres(old_i) != _centres(new_i):
+            old_c, new_c = _centres(old_i), _centres(new_i)
+            if (not set(old_c) <= set(new_c)) if regrasp else old_c != new_c:
                 raise ValueError(f"instance {old_i['group_id']}: the re-render gives other grasp candidates")
-        grasps = freed = blocked = on_top = 0  # counted once the scene is written
+        grasps = freed = blocked = on_top = added = 0  # counted once the scene is written
         for old_i, new_i in zip(meta["instances"], new):
-            for g_old, g_new in zip(old_i["grasps"], new_i["grasps"]):
+            by_centre = dict(zip(_centres(new_i), new_i["grasps"]))
+            for c, g_old in zip(_centres(old_i), old_i["grasps"]):
+                g_new = by_centre[c]
                 grasps += 1
                 freed += (not g_old["collision_free"]) and g_new["collision_free"]
                 blocked += g_old["collision_free"] and not g_new["collision_free"]
                 on_top += g_old["on_top"] != g_new["on_top"]
                 g_old["collision_free"], g_old["on_top"] = g_new["collision_free"], g_new["on_top"]
+            if regrasp:
+                added += len(new_i["grasps"]) - len(old_i["grasps"])
+                old_i["grasps"] = new_i["grasps"]
         meta["grasp_labels"] = GRASP_LABELS_VERSION
+        if regrasp or "grasp_candidates" in meta:
+            meta["grasp_candidates"] = self.candidates
         tmp = path.with_name(f".meta.json.{os.getpid()}.tmp")
         tmp.write_text(json.dumps(meta, indent=1))
         os.replace(tmp, path)
@@ -107,6 +133,17 @@ class Relabeller:
         stats.blocked_to_free += freed
         stats.free_to_blocked += blocked
         stats.on_top_changed += on_top
+        stats.added += added
+
+
+def rl_args(cfg) -> dict:
+    return {k: v for k, v in dict(cfg.get("grasps") or {}).items() if v is not None}
+
+
+def candidate_params(cfg) -> dict:
+    """The parameters that decide a scene's grasp candidate list (``grasps`` of the data set's config)."""
+    g = cfg.grasps
+    return {"n_along": int(g.n_along), "n_angles_unconstrained": int(g.n_angles_unconstrained)}
 
 
 def _centres(inst: dict) -> list[tuple[float, float]]:
@@ -132,7 +169,9 @@ def run(cfg: DictConfig) -> RelabelStats:
     dirs = scene_dirs(root, cfg.splits)
     shard, n_shards = int(cfg.shard_id), int(cfg.num_shards)
     dirs = [d for i, d in enumerate(dirs) if i % n_shards == shard][: cfg.limit or None]
-    rl, stats = Relabeller(root), RelabelStats()
+    grasps = {k: v for k, v in (OmegaConf.to_container(cfg.grasps, resolve=True) if cfg.get("grasps") else {}).items()
+              if v is not None}  # fmt: skip
+    rl, stats = Relabeller(root, grasps), RelabelStats()
     bar = tqdm(dirs, desc=f"relabel {root.name}", unit="scene", disable=not cfg.progress)
     for d in bar:
         try:
@@ -147,12 +186,13 @@ def run(cfg: DictConfig) -> RelabelStats:
 def main(cfg: DictConfig) -> None:
     try:
         stats = run(cfg)
-    except FileNotFoundError as err:
-        sys.exit(f"error: {err}")
+    except (FileNotFoundError, KeyError) as err:
+        sys.exit(f"error: {str(err).strip(chr(39))}")
     print(
         f"relabelled {stats.relabelled} of {stats.scenes} scenes ({stats.skipped_current} already at grasp_labels="
         f"{GRASP_LABELS_VERSION}); {stats.grasps} grasps: {stats.blocked_to_free} blocked -> collision-free, "
         f"{stats.free_to_blocked} collision-free -> blocked, {stats.on_top_changed} on_top changed"
+        + (f"; {stats.added} candidates added (grasps: {rl_args(cfg)})" if stats.added else "")
     )
     for b in stats.bad:
         print(f"  left as it was: {b}")

@@ -124,3 +124,29 @@ def test_relabel_reports_a_scene_that_does_not_reproduce_and_leaves_it(small_set
     assert any("scene_000000" in b for b in stats.bad)
     assert (d / "meta.json").read_text() == text  # left as it was
     assert stats.relabelled == 1
+
+
+def test_relabel_with_denser_candidates_keeps_the_old_ones_and_records_them(small_set, tmp_path):
+    """grasps.n_along=7 on a set written with 3: every old candidate is still there with its flags, the new ones
+    lie between them, each scene records its candidate parameters, and a re-run skips them."""
+    from sim_datagen.relabel import run
+
+    root = tmp_path / "set"
+    shutil.copytree(small_set, root)
+    scenes = sorted(root.glob("scene_*"))
+    before = {d.name: json.loads((d / "meta.json").read_text()) for d in scenes}
+    stats = run(_relabel_cfg(root, "grasps.n_along=7"))
+    assert stats.relabelled == len(scenes) and not stats.bad and stats.added > 0
+    assert stats.blocked_to_free == stats.free_to_blocked == stats.on_top_changed == 0
+    for d in scenes:
+        meta = json.loads((d / "meta.json").read_text())
+        assert meta["grasp_candidates"] == {"n_along": 7, "n_angles_unconstrained": 3}
+        for old, new in zip(before[d.name]["instances"], meta["instances"]):
+            by_centre = {tuple(round(c, 1) for c in g["center_px"]): g for g in new["grasps"]}
+            for g in old["grasps"]:
+                assert by_centre[tuple(round(c, 1) for c in g["center_px"])] == g
+            sym_old = sum(g["mode"] == "symmetric" for g in old["grasps"])
+            sym_new = sum(g["mode"] == "symmetric" for g in new["grasps"])
+            assert sym_old <= sym_new <= 7 * max(sym_old, 1)  # 3 positions along a body -> 7 (those on the mask)
+    assert run(_relabel_cfg(root, "grasps.n_along=7")).skipped_current == len(scenes)
+    assert run(_relabel_cfg(root)).relabelled == 0  # the set's own config: n_along 3 -> not a subset: refused
