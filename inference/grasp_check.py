@@ -59,6 +59,9 @@ class FingerCheck:
     slide_px: tuple = (4, 8, 12)
     slide_candidates: int = 5
     blocked_order: str = "clearance"
+    # > 0: among the free candidates, those with at least this much room under the finger tips go first (the
+    # network's order kept within each group); 0 = the network's order among all free ones
+    min_room_m: float = 0.0
 
     @classmethod
     def from_config(cls, cfg) -> FingerCheck | None:
@@ -182,6 +185,8 @@ def order_by_finger_clearance(
     check = check or FingerCheck()
     tested = [finger_clearance(g, mask, depth_m, K, check) for g in grasps]
     free = [i for i, (_, why) in enumerate(tested) if not why]
+    if check.min_room_m > 0:  # stable: the roomy ones first, each group in the network's order
+        free.sort(key=lambda i: tested[i][0] < check.min_room_m)
     blocked = [i for i, (_, why) in enumerate(tested) if why]
     if check.blocked_order == "clearance":
         blocked.sort(key=lambda i: -tested[i][0])  # stable: equal room keeps the network order

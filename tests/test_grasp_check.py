@@ -88,6 +88,17 @@ def test_free_candidates_go_first_in_score_order_and_all_blocked_keeps_the_order
     assert order_by_finger_clearance(blocked, mask, depth, K)[0] == blocked
 
 
+def test_min_room_puts_the_roomy_free_candidates_first():
+    """``min_room_m``: a free candidate beside a neighbour just below the finger tips goes after a free one over
+    the floor; off (0), the network's order among the free ones is kept."""
+    mask, depth = scene(0.636)  # the neighbour's top 16 mm below the box top: below the 12 mm tips, 4 mm of room
+    near, far = grasp(60), grasp(130)
+    rooms = [finger_clearance(g, mask, depth, K)[0] for g in (near, far)]
+    assert 0 < rooms[0] < 0.005 < rooms[1]
+    assert order_by_finger_clearance([near, far], mask, depth, K)[0] == [near, far]
+    assert order_by_finger_clearance([near, far], mask, depth, K, FingerCheck(min_room_m=0.005))[0] == [far, near]
+
+
 def test_all_blocked_the_one_with_most_room_goes_first_unless_score_order_is_asked():
     mask, depth = scene(0.60)
     depth[40:60, 122:140] = 0.58  # the neighbour's upper part is taller still
