@@ -12,13 +12,12 @@ LabelMe polygons are not touched; only each grasp's ``collision_free`` and ``on_
 - Each ``meta.json`` is replaced atomically (temp file, then rename); an interrupted run loses nothing and a
   re-run skips the scenes already at the current version (``force=true`` redoes them).
 
-**Denser grasp candidates** (``grasps.n_along=7``, ``grasps.n_angles_unconstrained=...``: any key of the set's
-``grasps`` config): the candidate list itself is made again with those parameters, so a set gains the positions
+**Denser grasp candidates** (``grasps.n_along=7``, ``grasps.n_angles_unconstrained=...``): the candidate list itself is made again with those parameters, so a set gains the positions
 between its old ones. The old candidates must be among the new ones (``n_along`` 3 -> 5, 7, ...: ``linspace``
 keeps its ends and its middle), a check that the re-render reproduces the scene; each scene records the
 parameters it was labelled with (``meta.json`` ``grasp_candidates``), and a re-run skips the scenes already at
 them. With three positions along a body and a 20 mm jaw, a correct grasp half-way between two labelled positions
-overlaps neither by IoU > 0.25, so the rectangle metric calls it wrong (README, "Grasp labels").
+overlaps neither by IoU > 0.25, so the rectangle metric calls it wrong (README, "Denser grasp candidates").
 """
 
 from __future__ import annotations
@@ -106,14 +105,14 @@ class Relabeller:
                 raise ValueError(
                     f"instance {old_i['group_id']}: visible_px {vis} re-renders as {new_i['visible_px']}"
                 )
-            old_c, new_c = _centres(old_i), _centres(new_i)
+            old_c, new_c = _keys(old_i), _keys(new_i)
             if (not set(old_c) <= set(new_c)) if regrasp else old_c != new_c:
                 raise ValueError(f"instance {old_i['group_id']}: the re-render gives other grasp candidates")
         grasps = freed = blocked = on_top = added = 0  # counted once the scene is written
         for old_i, new_i in zip(meta["instances"], new):
-            by_centre = dict(zip(_centres(new_i), new_i["grasps"]))
-            for c, g_old in zip(_centres(old_i), old_i["grasps"]):
-                g_new = by_centre[c]
+            by_key = dict(zip(_keys(new_i), new_i["grasps"]))
+            for k, g_old in zip(_keys(old_i), old_i["grasps"]):
+                g_new = by_key[k]
                 grasps += 1
                 freed += (not g_old["collision_free"]) and g_new["collision_free"]
                 blocked += g_old["collision_free"] and not g_new["collision_free"]
@@ -136,7 +135,8 @@ class Relabeller:
         stats.added += added
 
 
-def rl_args(cfg) -> dict:
+def candidate_overrides(cfg) -> dict:
+    """The relabel config's ``grasps`` keys that are set (null: the data set's own value)."""
     return {k: v for k, v in dict(cfg.get("grasps") or {}).items() if v is not None}
 
 
@@ -146,8 +146,9 @@ def candidate_params(cfg) -> dict:
     return {"n_along": int(g.n_along), "n_angles_unconstrained": int(g.n_angles_unconstrained)}
 
 
-def _centres(inst: dict) -> list[tuple[float, float]]:
-    return [(round(g["center_px"][0], 1), round(g["center_px"][1], 1)) for g in inst["grasps"]]
+def _keys(inst: dict) -> list[tuple[float, float, float]]:
+    """Each grasp candidate's centre and angle (an upright cylinder's candidates share one centre)."""
+    return [(round(g["center_px"][0], 1), round(g["center_px"][1], 1), round(g["angle_rad"], 3)) for g in inst["grasps"]]
 
 
 def scene_dirs(root: Path, splits) -> list[Path]:
@@ -169,9 +170,7 @@ def run(cfg: DictConfig) -> RelabelStats:
     dirs = scene_dirs(root, cfg.splits)
     shard, n_shards = int(cfg.shard_id), int(cfg.num_shards)
     dirs = [d for i, d in enumerate(dirs) if i % n_shards == shard][: cfg.limit or None]
-    grasps = {k: v for k, v in (OmegaConf.to_container(cfg.grasps, resolve=True) if cfg.get("grasps") else {}).items()
-              if v is not None}  # fmt: skip
-    rl, stats = Relabeller(root, grasps), RelabelStats()
+    rl, stats = Relabeller(root, candidate_overrides(cfg)), RelabelStats()
     bar = tqdm(dirs, desc=f"relabel {root.name}", unit="scene", disable=not cfg.progress)
     for d in bar:
         try:
@@ -192,7 +191,7 @@ def main(cfg: DictConfig) -> None:
         f"relabelled {stats.relabelled} of {stats.scenes} scenes ({stats.skipped_current} already at grasp_labels="
         f"{GRASP_LABELS_VERSION}); {stats.grasps} grasps: {stats.blocked_to_free} blocked -> collision-free, "
         f"{stats.free_to_blocked} collision-free -> blocked, {stats.on_top_changed} on_top changed"
-        + (f"; {stats.added} candidates added (grasps: {rl_args(cfg)})" if stats.added else "")
+        + (f"; {stats.added} candidates added (grasps: {candidate_overrides(cfg)})" if stats.added else "")
     )
     for b in stats.bad:
         print(f"  left as it was: {b}")
