@@ -238,3 +238,27 @@ def test_a_study_run_is_trained_by_one_process_at_a_time(tmp_path):
         holder.wait()
     assert claim_run(run) == 0  # its process is gone: taken over
     release_run(run)
+
+
+def test_a_study_run_trained_on_other_grasp_labels_is_refused_naming_its_folder(tmp_path):
+    """A data set relabelled half-way through the study (denser candidates) would mix label sets in Table 3."""
+    import json
+
+    from datasets.errors import ConfigError
+    from evaluation.reports.grasp_study import check_labels, label_fingerprint
+
+    root = tmp_path / "set"
+    (root / "splits").mkdir(parents=True)
+    (root / "datagen_config.yaml").write_text("grasps:\n  n_along: 3\n")
+    (root / "splits" / "train.txt").write_text("scene_a\nscene_b\n")
+    for sid, extra in (("scene_a", {}), ("scene_b", {"grasp_candidates": {"n_along": 7}})):
+        (root / sid).mkdir()
+        (root / sid / "meta.json").write_text(json.dumps({"grasp_labels": 2, **extra}))
+    assert label_fingerprint(root) == {"v2 n_along=3": 1, "v2 n_along=7": 1}
+    run = tmp_path / "runs" / "iaffga_s0"
+    run.mkdir(parents=True)
+    check_labels(run, label_fingerprint(root))  # nothing trained yet
+    (run / "trained.json").write_text(json.dumps({"labels": {"v2 n_along=3": 2}}))
+    with pytest.raises(ConfigError, match=r"iaffga_s0 was trained on grasp labels"):
+        check_labels(run, label_fingerprint(root))
+    check_labels(run, {"v2 n_along=3": 2100})  # the same labels, another count of scenes: the same set

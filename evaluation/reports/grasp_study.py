@@ -52,11 +52,13 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
     st = cfg.report.study
     budget = [str(b) for b in st.budget]
     runs: dict[str, list[dict]] = {}
+    labels = label_fingerprint(root)
     for model in st.models:
         for seed in st.seeds:
             run_dir = out / "runs" / f"{model}_s{seed}"
             cache = run_dir / "eval.json"
             check_budget(run_dir, budget)
+            check_labels(run_dir, labels)
             if cache.exists():
                 res = json.loads(cache.read_text())
                 res["train_min"] = fit_minutes(run_dir, res.get("train_min", float("nan")))
@@ -67,7 +69,7 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
                 print(f"== {run_dir} is being trained by process {holder}: skipped here (not in this table)")
                 continue
             try:
-                runs.setdefault(model, []).append(train_and_score(cfg, run_dir, model, seed, budget, root))
+                runs.setdefault(model, []).append(train_and_score(cfg, run_dir, model, seed, budget, root, labels))
             finally:
                 release_run(run_dir)
     if st.get("retime", True):
@@ -75,7 +77,8 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
     return {"budget": budget, "runs": runs, "aggregate": aggregate(runs)}
 
 
-def train_and_score(cfg: DictConfig, run_dir: Path, model: str, seed, budget: list[str], root: Path) -> dict:
+def train_and_score(cfg: DictConfig, run_dir: Path, model: str, seed, budget: list[str], root: Path,
+                    labels: dict | None = None) -> dict:  # fmt: skip
     """Train one study run (or resume it from its last.ckpt), score it, and write its ``eval.json``."""
     from evaluation.reports.seg_ablation import best_checkpoint, resume_override, train_run
 
@@ -91,7 +94,7 @@ def train_and_score(cfg: DictConfig, run_dir: Path, model: str, seed, budget: li
                      *resume_override(run_dir)]  # a killed run resumes from its last.ckpt
         ckpt = train_run(overrides, run_dir)
         info = {"checkpoint": str(ckpt), "train_min": fit_minutes(run_dir, (time.time() - t0) / 60),
-                "overrides": overrides,
+                "overrides": overrides, "labels": labels or label_fingerprint(root),
                 "uptime_after": uptime()}  # fmt: skip
         write_atomic(trained, json.dumps(info, indent=2))
     res = {"model": model, "seed": int(seed), **info}
@@ -174,6 +177,38 @@ def check_budget(run_dir: Path, budget: list[str]) -> None:
     if missing:
         raise ConfigError(f"{run_dir} was trained under another report.study.budget (lacks {missing}): move it "
                           "away, or pass the budget it was trained with")
+
+
+def label_fingerprint(root: Path) -> dict:
+    """Which grasp labels the training split carries: ``{"v<grasp_labels> n_along=<N>": scenes}`` over its
+    ``meta.json`` files (``sim_datagen.relabel`` can change both: the rule's version, and denser candidates)."""
+    import yaml
+
+    from datasets.splits import read_split
+
+    cfg = yaml.safe_load((root / "datagen_config.yaml").read_text()) if (root / "datagen_config.yaml").is_file() else {}
+    default = (cfg or {}).get("grasps", {}).get("n_along", "?")
+    counts: dict[str, int] = {}
+    for sid in read_split(root, "train"):
+        try:
+            meta = json.loads((root / sid / "meta.json").read_text())
+        except (OSError, ValueError):
+            continue  # the data module reports bad scenes
+        key = f"v{meta.get('grasp_labels', 1)} n_along={(meta.get('grasp_candidates') or {}).get('n_along', default)}"
+        counts[key] = counts.get(key, 0) + 1
+    return dict(sorted(counts.items()))
+
+
+def check_labels(run_dir: Path, labels: dict) -> None:
+    """A run trained on other grasp labels than the data set now carries is not a row of this table (a set
+    relabelled half-way through the study): raise, naming its folder. Runs that did not record them pass."""
+    trained = run_dir / "trained.json"
+    if not trained.is_file():
+        return
+    had = json.loads(trained.read_text()).get("labels")
+    if had is not None and set(had) != set(labels):
+        raise ConfigError(f"{run_dir} was trained on grasp labels {had}, the data set now holds {labels}: train the "
+                          "study again on one label set (move the runs away), or restore the labels it used")
 
 
 def fit_minutes(run_dir: Path, fallback: float) -> float:
