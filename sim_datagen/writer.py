@@ -78,7 +78,8 @@ def finished_indices(root: str | Path) -> set[int]:
     return out
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """Is process ``pid`` running on this host (one we may not signal counts as running)?"""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -99,13 +100,13 @@ def clean_stale_temps(root: str | Path, shard_id: int, num_shards: int) -> list[
         m = TMP_RE.match(entry.name)
         if not m:
             r = ROOT_TMP_RE.match(entry.name)
-            if r and entry.is_file() and not _pid_alive(int(r.group(1))):
+            if r and entry.is_file() and not pid_alive(int(r.group(1))):
                 os.unlink(entry.path)
                 removed.append(entry.name)
             continue
         index, host, pid = int(m.group(1)), m.group(2), int(m.group(3))
         mine = index % num_shards == shard_id and pid != os.getpid()
-        dead_here = host == _host() and not _pid_alive(pid)
+        dead_here = host == _host() and not pid_alive(pid)
         if mine or dead_here:
             shutil.rmtree(entry.path, ignore_errors=True)
             removed.append(entry.name)

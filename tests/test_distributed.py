@@ -70,18 +70,9 @@ def test_two_ranks_see_the_whole_split_and_rank_zeros_clock():
 def test_ddp_fit_on_two_cpu_processes(tmp_path):
     """``python -m training model=srcnn trainer=ddp`` with two CPU processes (gloo): the fit, the gathered
     validation and the test pass end without error, and one metrics.csv is written."""
-    import cv2
-    import numpy as np
+    from tests.test_sr_training import write_sr_images
 
-    data = tmp_path / "images"
-    data.mkdir()
-    rng = np.random.default_rng(0)
-    for i in range(6):
-        img = np.full((72, 96, 3), 50, np.uint8)
-        for _ in range(5):
-            x, y = int(rng.integers(0, 80)), int(rng.integers(0, 60))
-            cv2.rectangle(img, (x, y), (x + 14, y + 9), tuple(int(v) for v in rng.integers(0, 255, 3)), -1)
-        cv2.imwrite(str(data / f"img_{i}.png"), img)
+    data = write_sr_images(tmp_path / "images", 6)
     env = dict(os.environ, HYDRA_FULL_ERROR="1", OMP_NUM_THREADS="1")
     cmd = [sys.executable, "-m", "training", "model=srcnn", "data=sr_folder", f"data.root={data}", "data.patch_size=16",
            "data.batch_size=4", "torch_threads=1", "trainer=ddp", "trainer.accelerator=cpu", "trainer.devices=2", "trainer.precision=32-true",

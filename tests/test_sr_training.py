@@ -13,17 +13,22 @@ from training.train import train
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
 
 
-@pytest.fixture
-def image_folder(tmp_path):
+def write_sr_images(folder: Path, n: int) -> Path:
+    """``n`` 96x72 PNGs of coloured rectangles on grey (seeded) in ``folder``."""
     rng = np.random.default_rng(0)
-    folder = tmp_path / "images"
-    folder.mkdir()
-    for i in range(4):
+    folder.mkdir(parents=True, exist_ok=True)
+    for i in range(n):
         img = np.full((72, 96, 3), 50, np.uint8)
         for _ in range(5):
             x, y = int(rng.integers(0, 80)), int(rng.integers(0, 60))
             cv2.rectangle(img, (x, y), (x + 14, y + 9), tuple(int(v) for v in rng.integers(0, 255, 3)), -1)
         cv2.imwrite(str(folder / f"img_{i}.png"), img)
+    return folder
+
+
+@pytest.fixture
+def image_folder(tmp_path):
+    folder = write_sr_images(tmp_path / "images", 4)
     (folder / "labels.csv").write_text("not an image\n")
     return folder
 

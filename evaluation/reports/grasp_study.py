@@ -78,7 +78,7 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
 
 
 def train_and_score(cfg: DictConfig, run_dir: Path, model: str, seed, budget: list[str], root: Path,
-                    labels: dict | None = None) -> dict:  # fmt: skip
+                    labels: dict) -> dict:  # fmt: skip
     """Train one study run (or resume it from its last.ckpt), score it, and write its ``eval.json``."""
     from evaluation.reports.seg_ablation import best_checkpoint, resume_override, train_run
 
@@ -94,7 +94,7 @@ def train_and_score(cfg: DictConfig, run_dir: Path, model: str, seed, budget: li
                      *resume_override(run_dir)]  # a killed run resumes from its last.ckpt
         ckpt = train_run(overrides, run_dir)
         info = {"checkpoint": str(ckpt), "train_min": fit_minutes(run_dir, (time.time() - t0) / 60),
-                "overrides": overrides, "labels": labels or label_fingerprint(root),
+                "overrides": overrides, "labels": labels,
                 "uptime_after": uptime()}  # fmt: skip
         write_atomic(trained, json.dumps(info, indent=2))
     res = {"model": model, "seed": int(seed), **info}
@@ -108,6 +108,8 @@ def claim_run(run_dir: Path) -> int:
     """Take ``run_dir`` for this process (its ``.lock`` holds our pid): 0 when taken, else the pid of the live
     process that holds it. Several processes may then share one report folder without training one run twice;
     a lock whose process is gone is taken over."""
+    from sim_datagen.writer import pid_alive
+
     run_dir.mkdir(parents=True, exist_ok=True)
     lock = run_dir / ".lock"
     for _ in range(3):
@@ -118,7 +120,7 @@ def claim_run(run_dir: Path) -> int:
                 pid = int(lock.read_text().strip() or 0)
             except (OSError, ValueError):
                 pid = 0
-            if pid and pid != os.getpid() and _alive(pid):
+            if pid and pid != os.getpid() and pid_alive(pid):
                 return pid
             lock.unlink(missing_ok=True)  # stale: its process is gone
             continue
@@ -135,16 +137,6 @@ def release_run(run_dir: Path) -> None:
             lock.unlink()
     except (OSError, ValueError):
         pass
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def retime(cfg: DictConfig, out: Path, root: Path, runs: dict[str, list[dict]]) -> None:
