@@ -29,11 +29,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import hydra
-import mujoco
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from sim_datagen import gl  # noqa: F401  (MUJOCO_GL=egl before mujoco loads)
+
+import mujoco  # noqa: E402  isort: skip
 from sim_datagen.catalog import load_catalog
 from sim_datagen.cell import build_cell_spec, scene_from_meta
 from sim_datagen.generate import SceneGenerator
