@@ -86,3 +86,23 @@ def test_run_trials_reports_a_bad_scene_and_runs_the_rest(isolated_box, tmp_path
     assert not results[0].success and results[0].reason.startswith("bad scene:")
     assert "meta.json" in results[0].reason
     assert results[1].success
+
+
+def test_trial_margin_is_the_cells():
+    """A trial opens the jaws as the UR5 cell does (width + the cell's margin), so it tests the grasp the cell
+    would execute."""
+    import yaml
+
+    cell = yaml.safe_load((ROOT / "conf" / "pipeline" / "paper.yaml").read_text())
+    assert TrialParams().margin_m == cell["grasp"]["margin_m"]
+
+
+def test_a_study_row_trialled_under_other_settings_is_stale():
+    from evaluation.reports.grasp import trial_params
+    from evaluation.reports.grasp_study import stale_trials
+
+    now = {"physical": {"positive": {"n": 100}, "trial_params": trial_params()}}
+    assert not stale_trials(now)
+    assert stale_trials({"physical": {"positive": {"n": 100}}})  # scored before the settings were recorded
+    assert stale_trials({"physical": {"positive": {"n": 100}, "trial_params": {**trial_params(), "margin_m": 0.01}}})
+    assert not stale_trials({"rect_acc": 0.9})  # no trials: nothing to redo

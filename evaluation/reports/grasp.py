@@ -245,7 +245,17 @@ def physical(records: list[dict], max_targets: int | None, workers: int, seed: i
     for i, res in zip(idx, run_trials(items, workers=workers, progress=True)):
         records[i]["trial"] = {"success": bool(res.success), "reason": res.reason, "lift_m": res.lift_m,
                                "slip_m": res.slip_m}  # fmt: skip
-    return summarise_physical(records)
+    return {**summarise_physical(records), "trial_params": trial_params()}
+
+
+def trial_params() -> dict:
+    """The trials' settings (``inference.sim.grasp_trial.TrialParams``), recorded beside their results: a study
+    row trialled under other settings is trialled again rather than averaged in (``grasp_study``)."""
+    from dataclasses import asdict
+
+    from inference.sim.grasp_trial import TrialParams
+
+    return asdict(TrialParams())
 
 
 def summarise_physical(records: list[dict]) -> dict:

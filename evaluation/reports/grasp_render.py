@@ -43,8 +43,10 @@ def render_main(m: dict) -> list[str]:
              f"{_pct(m['rect_acc'])} % | >= 97 % | {_verdict(m['rect_acc'] >= TARGET_ACC)} |")  # fmt: skip
     phys = m.get("physical", {}).get("positive")
     if phys:
-        L.append(f"| physical success of the {'depth-checked pick' if dc else 'top-1 grasp'}, {phys['n']} targets | {_pct(phys['success_rate'])} % | "
-                 f">= 95 % | {_verdict(phys['success_rate'] >= TARGET_PHYS)} |")  # fmt: skip
+        margin = (m["physical"].get("trial_params") or {}).get("margin_m")
+        opening = f" (opening = width + {1000 * margin:.0f} mm)" if margin is not None else ""
+        L.append(f"| physical success of the {'depth-checked pick' if dc else 'top-1 grasp'}, {phys['n']} targets"
+                 f"{opening} | {_pct(phys['success_rate'])} % | >= 95 % | {_verdict(phys['success_rate'] >= TARGET_PHYS)} |")  # fmt: skip
     L.append(f"| fps, onnxruntime {sp['threads']} threads, crop + network + decode, 320x320 | {sp['fps_full']:.1f} "
              f"({sp['ms_full']:.1f} ms; network alone {sp['ms_network']:.1f} ms) | >= 20 | "
              f"{_verdict(sp['fps_full'] >= TARGET_FPS)} |")  # fmt: skip

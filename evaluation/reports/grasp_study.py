@@ -61,6 +61,11 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
             check_labels(run_dir, labels)
             if cache.exists():
                 res = json.loads(cache.read_text())
+                if st.physical_targets and stale_trials(res) and not claim_run(run_dir):
+                    try:
+                        res = trial_again(cfg, run_dir, res, root)
+                    finally:
+                        release_run(run_dir)
                 res["train_min"] = fit_minutes(run_dir, res.get("train_min", float("nan")))
                 runs.setdefault(model, []).append(res)
                 continue
@@ -101,6 +106,34 @@ def train_and_score(cfg: DictConfig, run_dir: Path, model: str, seed, budget: li
     res |= score_run(cfg, Path(info["checkpoint"]) if info.get("checkpoint") else best_checkpoint(run_dir),
                      run_dir, root)  # fmt: skip
     write_atomic(cache, json.dumps(res, indent=2, default=float))
+    return res
+
+
+def stale_trials(res: dict) -> bool:
+    """Whether a scored run's physical trials ran under other settings than the trials run now (``TrialParams``;
+    a run scored before the settings were recorded counts as stale)."""
+    from evaluation.reports.grasp import trial_params
+
+    phys = res.get("physical")
+    return bool(phys) and phys.get("trial_params") != trial_params()
+
+
+def trial_again(cfg: DictConfig, run_dir: Path, res: dict, root: Path) -> dict:
+    """Trial a scored run's picks again under the current trial settings (the same seeded targets, the same
+    exported model, so the picks are the same: the rectangle metric is recomputed as a check), keep the
+    earlier trials under ``physical_before``, and rewrite its ``eval.json``."""
+    from inference.grasp_detector import GraspDetector
+
+    rc, st = cfg.report, cfg.report.study
+    det = GraspDetector.from_card(run_dir / "models" / "model.json", threads=int(rc.threads))
+    records = score_targets(det, root, rc.split, st.limit_scenes or rc.limit_scenes, f"re-trial {run_dir.name}")
+    if abs(rect_accuracy(records) - res["rect_acc"]) > 1e-9:  # the picks should be the ones scored before
+        print(f"== WARNING {run_dir}: its exported model now scores {rect_accuracy(records):.4f}, its eval.json "
+              f"says {res['rect_acc']:.4f}; the trials below are of today's picks")
+    print(f"== {run_dir}: physical trials again, under the current trial settings")
+    res = {**res, "physical_before": res.get("physical_before", res["physical"]),
+           "physical": physical(records, int(st.physical_targets), int(rc.physical.workers), int(cfg.seed))}
+    write_atomic(run_dir / "eval.json", json.dumps(res, indent=2, default=float))
     return res
 
 

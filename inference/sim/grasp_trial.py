@@ -62,7 +62,9 @@ class TrialParams:
     lift_m: float = 0.10
     lift_speed_mps: float = 0.1
     hold_s: float = 1.0
-    margin_m: float = 0.01  # total opening beyond the object width
+    # total opening beyond the object width: the cell's (conf/pipeline/paper.yaml grasp.margin_m), so a trial
+    # executes a grasp as the UR5 cell would; 10 mm until stop 31 (test_trial_margin_is_the_cells)
+    margin_m: float = 0.006
     use_mask: bool = True  # robust depth and jaw centring on the target's LabelMe mask
     fixed_insertion_m: float | None = (
         None  # None: tips as deep as the depth under the fingers allows (<= 30 mm)
