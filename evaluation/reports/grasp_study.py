@@ -61,11 +61,16 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
             check_labels(run_dir, labels)
             if cache.exists():
                 res = json.loads(cache.read_text())
-                if st.physical_targets and stale_trials(res) and not claim_run(run_dir):
-                    try:
-                        res = trial_again(cfg, run_dir, res, root)
-                    finally:
-                        release_run(run_dir)
+                if st.physical_targets and stale_trials(res):
+                    holder = claim_run(run_dir)
+                    if holder:  # another process is at it: this table shows the earlier trials, and says so
+                        print(f"== {run_dir}: trialled under other settings, being trialled again by process "
+                              f"{holder}; its earlier trials are in this table")
+                    else:
+                        try:
+                            res = trial_again(cfg, run_dir, res, root)
+                        finally:
+                            release_run(run_dir)
                 res["train_min"] = fit_minutes(run_dir, res.get("train_min", float("nan")))
                 runs.setdefault(model, []).append(res)
                 continue
