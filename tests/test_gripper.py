@@ -56,6 +56,29 @@ def test_grip_force_is_limited_to_40N_on_a_box():
     assert io.opening() == pytest.approx(0.05, abs=1e-3)  # pads sink < 0.5 mm per side
 
 
+def test_open_jaws_brushing_a_drug_with_both_pads_are_not_squeezing_it():
+    # the cell's referee (SimCell.held_object) counts a drug as held only while the jaws squeeze: at the release
+    # in the box, open pads can touch a drug already there on both sides
+    amo = next(s for s in load_catalog() if s.short == "Amo")  # 95 x 50 x 20 mm box
+    model, data, io, _ = _free_cell([Placement(amo, (0.0, 0.0, 0.0101))])
+    T = np.eye(4)
+    T[:3, :3] = tcp_rotation(np.pi / 2)
+    T[:3, 3] = [0.0, 0.0, 0.01]
+    io.place(T)
+    io.set_opening_now(0.06)
+    mujoco.mj_step(model, data, 50)
+    io.close()
+    mujoco.mj_step(model, data, 400)
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "drug_1")
+    assert io.holds(body) and io.squeezing()
+    io.command_opening(io.opening() + 0.0005)  # opened to release, the pads still on both sides
+    mujoco.mj_step(model, data, 20)
+    assert not io.squeezing()
+    io.command_opening(0.085)
+    mujoco.mj_step(model, data, 300)
+    assert not io.squeezing() and not io.holds(body)
+
+
 def test_mounted_tcp_is_the_tool_offset_along_parent_z():
     spec = build_cell_spec([])
     flange = spec.worldbody.add_body(name="flange", pos=[0.1, -0.2, 0.5], quat=[0.0, 1.0, 0.0, 0.0])

@@ -239,7 +239,10 @@ class SimCell:
         return drug_poses(self.model, self.data, len(self.placements))[:, :3]
 
     def held_object(self) -> int | None:
-        """group_id of the drug held between both pads, else None."""
+        """group_id of the drug held between both pads of jaws that squeeze, else None. Open jaws that brush a
+        drug with both pads (at the release, among the drugs already in the box) hold nothing."""
+        if not self.robot.gripper.squeezing():
+            return None
         for k, body in enumerate(self.drug_bodies, start=1):
             if self.robot.gripper.holds(int(body)):
                 return k

@@ -383,6 +383,10 @@ class GripperIO:
         """Current jaw gap (pad face to pad face) [m]."""
         return float(sum(self.data.qpos[a] for a in self.finger_qadr))
 
+    def squeezing(self) -> bool:
+        """The jaws are commanded to a gap below the current one: closing or gripping, not opened to release."""
+        return float(self.data.ctrl[self.act_id]) < self.opening() - 1e-4
+
     def jaw_force(self) -> float:
         """Actuator force on the gap tendon [N] (negative = squeezing)."""
         return float(self.data.actuator_force[self.act_id])
