@@ -8,11 +8,16 @@ cd "$(dirname "$0")/.."
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 OUT=${OUT:-reports/paper/grasp}
 # the paper's comparison first (IAFFGA vs AFFGA, both seeds: ~50 min a run at 2 threads on a Zen 5 host), then the
-# outside comparator GR-ConvNet (full-resolution maps: ~30 steps a minute, ~3 h a run)
-for run in iaffga:0 affga:0 iaffga:1 affga:1 grconvnet:0 grconvnet:1; do
+# outside comparator GR-ConvNet (full-resolution maps: ~21 steps a minute, ~4 h a run). Two copies can share the
+# 2 cores, a run each at one thread: RUNS=grconvnet:0 THREADS=1 AGGREGATE=0 scripts/table3_study.sh & (and :1)
+THREADS_ARG=()
+if [ -n "${THREADS:-}" ]; then THREADS_ARG=("torch_threads=$THREADS"); fi
+for run in ${RUNS:-iaffga:0 affga:0 iaffga:1 affga:1 grconvnet:0 grconvnet:1}; do
   model=${run%:*} seed=${run#*:}
   echo "== $(date -u +%FT%TZ) $model seed $seed -> $OUT/runs/${model}_s${seed}"
   python -m evaluation report=grasp report_dir="$OUT" report.study.enabled=true report.speed_configs=null \
-    "report.study.models=[$model]" "report.study.seeds=[$seed]"
+    "report.study.models=[$model]" "report.study.seeds=[$seed]" "${THREADS_ARG[@]}"
 done
-python -m evaluation report=grasp report_dir="$OUT" report.study.enabled=true report.speed_configs=null
+if [ "${AGGREGATE:-1}" = 1 ]; then
+  python -m evaluation report=grasp report_dir="$OUT" report.study.enabled=true report.speed_configs=null
+fi
