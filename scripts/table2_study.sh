@@ -6,7 +6,10 @@
 # ~11 CPU-hours (about 80 min a run on 2 cores) can be spread over several sittings, or run on a GPU with
 # EXTRA="trainer=gpu". Then `python -m evaluation report=paper` renders the table (or this script's last call).
 #   nohup scripts/table2_study.sh > outputs/table2.log 2>&1 &
-# Run one copy at a time: two processes on the same seed would train the same run.
+# Two copies can share the 2 cores, a seed each at one thread (measured on Table 3's GR-ConvNet runs: 37 steps a
+# minute each at one thread, against 21-30 alone at two):
+#   SEEDS=0 THREADS=1 AGGREGATE=0 scripts/table2_study.sh & SEEDS=1 THREADS=1 AGGREGATE=0 scripts/table2_study.sh &
+# Never two copies on the same seed: they would train the same run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export MUJOCO_GL=${MUJOCO_GL:-egl}
@@ -14,8 +17,12 @@ OUT=${OUT:-reports/paper/seg_ablation}
 EXTRA_ITEM=""
 if [ -n "${EXTRA:-}" ]; then EXTRA_ITEM=",'$EXTRA'"; fi
 BUDGET="report.budget=['experiment=seg_cpu','trainer.max_time=null'$EXTRA_ITEM]"
+THREADS_ARG=()
+if [ -n "${THREADS:-}" ]; then THREADS_ARG=("torch_threads=$THREADS" "report.eval.threads=$THREADS"); fi
 for seed in ${SEEDS:-0 1}; do
   echo "== $(date -u +%FT%TZ) seed $seed -> $OUT/runs"
-  python -m evaluation report=seg_ablation report_dir="$OUT" "$BUDGET" "report.seeds=[$seed]"
+  python -m evaluation report=seg_ablation report_dir="$OUT" "$BUDGET" "report.seeds=[$seed]" "${THREADS_ARG[@]}"
 done
-python -m evaluation report=seg_ablation report_dir="$OUT" "$BUDGET"
+if [ "${AGGREGATE:-1}" = 1 ]; then
+  python -m evaluation report=seg_ablation report_dir="$OUT" "$BUDGET"
+fi
