@@ -22,6 +22,22 @@ def _free_cell(placements=()):
     return model, data, handle.bind(model, data), handle
 
 
+def _closed_on_a_box():
+    """The free gripper closed across the 50 mm side of an Amo box (95 x 50 x 20 mm) lying on the tray floor:
+    (model, data, io, body id of the box)."""
+    amo = next(s for s in load_catalog() if s.short == "Amo")
+    model, data, io, _ = _free_cell([Placement(amo, (0.0, 0.0, 0.0101))])
+    T = np.eye(4)
+    T[:3, :3] = tcp_rotation(np.pi / 2)  # jaws close along world y, across the 50 mm side
+    T[:3, 3] = [0.0, 0.0, 0.01]
+    io.place(T)
+    io.set_opening_now(0.06)
+    mujoco.mj_step(model, data, 50)
+    io.close()
+    mujoco.mj_step(model, data, 400)
+    return model, data, io, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "drug_1")
+
+
 def test_max_opening_is_the_85mm_stroke_and_close_stops_at_zero():
     model, data, io, _ = _free_cell()
     io.command_opening(0.2)  # clipped to the stroke
@@ -33,17 +49,7 @@ def test_max_opening_is_the_85mm_stroke_and_close_stops_at_zero():
 
 
 def test_grip_force_is_limited_to_40N_on_a_box():
-    amo = next(s for s in load_catalog() if s.short == "Amo")  # 95 x 50 x 20 mm box
-    model, data, io, handle = _free_cell([Placement(amo, (0.0, 0.0, 0.0101))])
-    T = np.eye(4)
-    T[:3, :3] = tcp_rotation(np.pi / 2)  # jaws close along world y, across the 50 mm side
-    T[:3, 3] = [0.0, 0.0, 0.01]
-    io.place(T)
-    io.set_opening_now(0.06)
-    mujoco.mj_step(model, data, 50)
-    io.close()
-    mujoco.mj_step(model, data, 400)
-    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "drug_1")
+    model, data, io, body = _closed_on_a_box()
     assert io.holds(body)
     assert io.jaw_force() == pytest.approx(-40.0, abs=1e-6)  # saturated: the force limit sets the grip
     pad = io.pad_ids[0]
@@ -59,17 +65,7 @@ def test_grip_force_is_limited_to_40N_on_a_box():
 def test_open_jaws_brushing_a_drug_with_both_pads_are_not_squeezing_it():
     # the cell's referee (SimCell.held_object) counts a drug as held only while the jaws squeeze: at the release
     # in the box, open pads can touch a drug already there on both sides
-    amo = next(s for s in load_catalog() if s.short == "Amo")  # 95 x 50 x 20 mm box
-    model, data, io, _ = _free_cell([Placement(amo, (0.0, 0.0, 0.0101))])
-    T = np.eye(4)
-    T[:3, :3] = tcp_rotation(np.pi / 2)
-    T[:3, 3] = [0.0, 0.0, 0.01]
-    io.place(T)
-    io.set_opening_now(0.06)
-    mujoco.mj_step(model, data, 50)
-    io.close()
-    mujoco.mj_step(model, data, 400)
-    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "drug_1")
+    model, data, io, body = _closed_on_a_box()
     assert io.holds(body) and io.squeezing()
     io.command_opening(io.opening() + 0.0005)  # opened to release, the pads still on both sides
     mujoco.mj_step(model, data, 20)
