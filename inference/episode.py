@@ -59,6 +59,7 @@ class EpisodeRunner:
         self.faults = pipeline.faults
         self.push = PushParams.from_config((cfg.get("pipeline") or {}).get("push"))
         self.last_grasp3d = None  # the Grasp3D of the current attempt (a missed one is not tried again)
+        self.spot = None  # the release point of the current attempt (inference.box_packing.Spot)
 
     # -- simulator judgements (the cell is the referee) ---------------------------------------------
     def _class_of(self, gid: int | None) -> str | None:
@@ -141,7 +142,9 @@ class EpisodeRunner:
             tray, pile = self.pipe.tray_size_m, None
             if self.motion.p.shape_end_ratio != 1.0 and tray is not None and target.instance is not None:
                 pile = pile_top_z(p.frame, np.asarray(tray, float) / 2, target.instance.mask)  # the flattened paths
-            plan = self.motion.pick(self.robot.state().q, T_grasp, drug_size_m=size, slot=slot, pile_top_z=pile)
+            self.spot = self._choose_spot(T_grasp, target, spec)
+            plan = self.motion.pick(self.robot.state().q, T_grasp, drug_size_m=size, slot=slot, pile_top_z=pile,
+                                    spot=self.spot)
             if self.faults is not None and self.faults.fire("plan"):
                 raise PlanningError("planner: fault injected (faults.plan)")
         finally:
@@ -157,6 +160,21 @@ class EpisodeRunner:
         a.timings_ms["perception_total"] = (t1 - t0) * 1e3
         rec.plan(plan)
         self._execute(a, rec, target, plan, order)
+
+    def _choose_spot(self, T_grasp, target, spec):
+        """The release point in the box (``inference.box_packing``) for this grasp, or None (fixed slots): the
+        footprint is the grasp's width across the jaws (at least the drug's thinnest side) by the drug's length."""
+        packer = self.motion.packer
+        if packer is None:
+            return None
+        dims = sorted(np.asarray(spec.size_mm, float) / 1000) if spec is not None else [0.03, 0.06, 0.1]
+        across = float(np.clip(target.grasp3d.width_m or dims[-2], dims[0], 0.085))
+        return packer.choose(self.motion.place_axis_world(T_grasp), across, dims[-1])
+
+    def _drug_height(self, class_name) -> float:
+        """How tall a released drug lies in the box: its thinnest side (a box flat, a cylinder on its side)."""
+        spec = self.pipe.selector.specs.get(class_name or "")
+        return min(spec.size_mm) / 1000 if spec is not None else 0.04
 
     def _run(self, a, rec, name, traj, stop_error_m: float | None = None) -> bool:
         res = self.robot.execute(traj, stop_error_m=stop_error_m)
@@ -261,6 +279,8 @@ class EpisodeRunner:
         self._hold(self.settle_s)
         if not stopped:  # a guarded stop holds above the place pose: the next approach rises from there
             self._retreat(a, rec, plan)
+        if self.motion.packer is not None and self.spot is not None:  # the cell's memory: released there
+            self.motion.packer.record(self.spot, self._drug_height(a.held_class))
         in_box = set(self.cell.objects_in_box())
         if held in in_box:
             a.success = True
@@ -316,6 +336,8 @@ class EpisodeRunner:
         self.pipe.camera = self.cell.camera
         self.home = np.asarray(self.robot.state().q, dtype=float)
         self.classes = {k: pl.spec.short for k, pl in enumerate(self.cell.placements, start=1)}
+        if self.motion.packer is not None:
+            self.motion.packer.reset()  # an empty box for every pile
         present = set(self.cell.objects_in_tray())
         order = Order.parse(order_text, sorted(set(s for s in self.pipe.selector.specs)))
         rec = self.recorder_factory(seed) if self.recorder_factory else EpisodeRecorder(None)

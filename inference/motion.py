@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .box_packing import PLACE_SLOT_ORDERS, PLACE_SLOTS, SLOT_ORDERS  # noqa: F401 (re-exported)
 from .kinematics import UR5, IKError, choose_nearest, rot_z
 from .planner.constraints import check
 from .planner.planner import Planner, PlanningError
@@ -37,21 +38,7 @@ from .planner.trajectory353 import Trajectory
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # half turn about the TCP z axis
 # the open fingers' reach around the TCP (half the 85 mm stroke plus a finger), for ``fingers_clear``
 APPROACH_REACH_M = 0.055
-# release points in the box (world x, y in units of ``slot_pitch_m`` from its centre), by ``slot_order``; the
-# tenth and later drugs go on top of the first ones.
-#   corners: the corners first, so drugs do not pile up on one spot;
-#   near_first: the row nearest the tray first, the far row last (written for a tray at the box's +x and
-#     turned toward wherever the tray, the world origin, lies);
-#   downstream_last: in the direction a transfer arrives in, upstream first. The arm swings about its base,
-#     so a transfer enters the box along the tangent of that circle (here toward -x and -y), and the drug
-#     hanging from the set-down shoves what lies in its way downstream: drugs released there early went over
-#     the downstream rims.
-PLACE_SLOT_ORDERS = {  # downstream_last: the corners' points, sorted by ``MotionPlanner.place_slots``
-    "corners": np.array([(-1, -1), (1, 1), (-1, 1), (1, -1), (0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], float),
-    "near_first": np.array([(1, -1), (1, 1), (1, 0), (0, -1), (0, 1), (0, 0), (-1, -1), (-1, 1), (-1, 0)], float),
-}
-PLACE_SLOTS = PLACE_SLOT_ORDERS["corners"]
-SLOT_ORDERS = (*PLACE_SLOT_ORDERS, "downstream_last")
+# the fixed release points in the box (``slot_order``, without ``box_packing``): inference.box_packing
 
 
 def _toward(T_world: np.ndarray, T_world_other: np.ndarray, lead_m: float) -> np.ndarray:
@@ -207,6 +194,7 @@ class MotionPlanner:
         self.box_R = rot_z(box_yaw_rad)[:2, :2]
         self.p = params or MotionParams()
         self.limits = planner.limits
+        self.packer = None  # inference.box_packing.BoxPacker: the release points and the pile in the box
 
     # -- poses --------------------------------------------------------------------------------------
     def to_base(self, T_world: np.ndarray) -> np.ndarray:
@@ -320,19 +308,34 @@ class MotionPlanner:
         d = sense * np.array([-r[1], r[0]])
         return d / np.linalg.norm(d)
 
-    def place_pose_world(self, T_world_grasp: np.ndarray, hang_m: float, slot: int = 0) -> np.ndarray:
+    def place_pose_world(self, T_world_grasp: np.ndarray, hang_m: float, slot: int = 0, spot=None) -> np.ndarray:
         """The release pose in the box: the yaw turned with the base (no wrist turn), the TCP ``place_height_m``
-        above the box floor, higher where the hanging drug needs it (its bottom ``place_clearance_m`` up)."""
+        above the box floor, higher where the hanging drug needs it (its bottom ``place_clearance_m`` up). With a
+        ``spot`` (``box_packing.Spot``) at its point, turned by its turn, above the pile there; else at ``slot``."""
         g_b = self.to_base(T_world_grasp)
         place_b = self.T_base_world @ np.r_[self.box_place_world, 1.0]
         turn = np.arctan2(place_b[1], place_b[0]) - np.arctan2(g_b[1, 3], g_b[0, 3])
         T = np.eye(4)
         T[:3, :3] = self.T_world_base[:3, :3] @ rot_z(turn) @ g_b[:3, :3]
-        z = self.box_place_world[2] + max(self.place_height_m, hang_m + self.p.place_clearance_m)
-        slots = self.place_slots()
-        dx, dy = slots[slot % len(slots)] * self.p.slot_pitch_m
+        support = 0.0
+        if spot is not None:
+            T[:3, :3] = rot_z(spot.turn_rad) @ T[:3, :3]
+            (dx, dy), support = spot.offset_world, spot.support_m
+        else:
+            slots = self.place_slots()
+            dx, dy = slots[slot % len(slots)] * self.p.slot_pitch_m
+        z = self.box_place_world[2] + max(self.place_height_m, support + hang_m + self.p.place_clearance_m)
         T[:3, 3] = [self.box_place_world[0] + dx, self.box_place_world[1] + dy, z]
         return T
+
+    def place_axis_world(self, T_world_grasp: np.ndarray) -> np.ndarray:
+        """(2,) the jaw-closing line (world x-y) at the release, before any turn of a ``box_packing.Spot``."""
+        return self.place_pose_world(T_world_grasp, 0.0)[:2, 0]
+
+    def box_top_z(self) -> float:
+        """The box's rim, or the pile recorded in it (``packer``) where that stands higher (world z)."""
+        pile = self.packer.max_top() if self.packer is not None else 0.0
+        return max(self.box_rim_z, float(self.box_place_world[2]) + pile)
 
     def grasp_pose_world(self, T_world_tcp: np.ndarray) -> np.ndarray:
         """The TCP at the grasp (``grasp_to_world``'s pose), never lower than ``tip_clearance_m`` above the floor."""
@@ -343,12 +346,13 @@ class MotionPlanner:
     # -- plans --------------------------------------------------------------------------------------
     def pick(
         self, q_start, T_world_grasp: np.ndarray, drug_size_m: float | None = None, slot: int = 0,
-        pile_top_z: float | None = None,
+        pile_top_z: float | None = None, spot=None,
     ) -> PickPlan:
         """Approach, transfer and retreat for a grasp pose (world, TCP top-down); ``drug_size_m``: the drug's
         largest dimension (how far it can hang below the TCP); ``slot``: where in the box (``PLACE_SLOTS``);
         ``pile_top_z``: the top of the rest of the pile (``grasp_pose.pile_top_z``), without which the
-        flattened paths (``shape_end_ratio``) are not tried. Raises IKError / PlanningError."""
+        flattened paths (``shape_end_ratio``) are not tried; ``spot``: the release point of ``packer`` (then not
+        ``slot``), the hanging drug kept above the box's recorded pile. Raises IKError / PlanningError."""
         q_start = np.asarray(q_start, dtype=float)
         up = lambda T, dz: T @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -dz], [0, 0, 0, 1.0]])  # noqa: E731
         # TCP z points down, so "up" in the world is -z of the TCP for a top-down pose
@@ -357,11 +361,12 @@ class MotionPlanner:
             hang = min(hang, float(drug_size_m))
         g_w = T_world_grasp
         clear = hang + self.p.rim_clearance_m
-        place_w = self.place_pose_world(g_w, hang, slot)
-        # the conservative heights: the drug's bottom over the tray wall at lift-off, over the box rim at set-down
+        place_w = self.place_pose_world(g_w, hang, slot, spot)
+        # the conservative heights: the drug's bottom over the tray wall at lift-off, over the box rim (or the pile
+        # recorded in the box, where higher) at set-down
         high = (
             max(self.p.lift_m, self.tray_rim_z + clear - g_w[2, 3]),
-            max(self.p.set_down_m, self.box_rim_z + clear - place_w[2, 3]),
+            max(self.p.set_down_m, self.box_top_z() + clear - place_w[2, 3]),
         )
         low = (self.p.lift_m, self.p.set_down_m)
         q_approach, (start_b, via_b, pre_b) = self.approach_waypoints(q_start, g_w)
@@ -384,7 +389,7 @@ class MotionPlanner:
             q_place = self.ik(place_b, q_set)
             q_knots = np.stack([q_grasp, q_lift, q_set, q_place])
             def clears(tr, hang=hang, reach=reach) -> bool:
-                return (not known or self._drug_clears_rims(tr, hang, reach)) and (
+                return (not known or self._drug_clears_rims(tr, hang, reach, place_xy=place_w[:2, 3])) and (
                     self._rise(tr) - g_w[2, 3] >= self.p.min_rise_m
                 )
 
@@ -430,17 +435,22 @@ class MotionPlanner:
             {k: float(t.duration) for k, t in trajs.items()},
         )
 
-    def _drug_clears_rims(self, traj, hang: float, reach: float, n: int = 96) -> bool:
+    def _drug_clears_rims(self, traj, hang: float, reach: float, n: int = 96, place_xy=None) -> bool:
         """Does the drug hanging ``hang`` below the TCP, ``reach`` around it, keep ``rim_clearance_m`` above the
-        tray's and the box's rims wherever it is not wholly inside the one or the other, along ``traj``?"""
+        tray's and the box's rims wherever it is not wholly inside the one or the other, along ``traj``? With a
+        ``packer`` holding a pile, also inside the box: its ``sweep_clearance_m`` above the pile within ``reach``,
+        except in the final descent (``descent_radius_m`` of ``place_xy``)."""
         t = np.linspace(0.0, traj.duration, n)
         P = np.array([(self.T_world_base @ self.kin.forward(q))[:3, 3] for q in traj.sample(t)[0]])
         in_tray = np.all(np.abs(P[:, :2]) <= self.tray_half - reach, axis=1)
         b = (P[:, :2] - self.box_place_world[:2]) @ self.box_R  # box frame
         in_box = np.all(np.abs(b) <= self.box_half - reach, axis=1)
         over = ~(in_tray | in_box)
-        top = max(self.tray_rim_z, self.box_rim_z) + self.p.rim_clearance_m
-        return bool(np.all(P[over, 2] - hang >= top))
+        top = max(self.tray_rim_z, self.box_top_z()) + self.p.rim_clearance_m
+        if not np.all(P[over, 2] - hang >= top):
+            return False
+        return self.packer is None or place_xy is None or self.packer.sweep_clears(
+            P[in_box], hang, reach, place_xy, float(self.box_place_world[2]))
 
     def _tcp_z(self, traj, t: np.ndarray) -> np.ndarray:
         """The planned TCP's world z at the times ``t``."""

@@ -14,6 +14,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from datasets.errors import ConfigError
 from sim_datagen.catalog import load_catalog
 
+from .box_packing import BoxPacker, PackingParams
 from .episode import EpisodeRunner
 from .faults import FaultInjector
 from .model_dir import required_cards, resolve_models_dir
@@ -77,6 +78,10 @@ def build_pipeline(cfg: DictConfig, cell, layout, faults_seed: int = 0) -> Pipel
         box_inner_m=list(box.inner_size_m),
         box_yaw_rad=float(np.deg2rad(box.yaw_deg)),
     )
+    packing = PackingParams.from_config(cfg.pipeline.get("box_packing"))
+    if packing.enabled:  # the release points and the pile in the box (inference.box_packing)
+        motion.packer = BoxPacker(box.centre_world, motion.box_R, list(box.inner_size_m), motion.arrival_direction(),
+                                  packing)
     faults = FaultInjector.from_config(OmegaConf.to_container(cfg.faults, resolve=True), seed=faults_seed)
     pcfg = OmegaConf.to_container(cfg.pipeline, resolve=True)
     pcfg["perception"] = str(cfg.perception)

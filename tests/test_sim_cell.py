@@ -246,6 +246,38 @@ def test_the_arm_at_every_place_slot_leaves_the_tray_floor_in_view(cell):
         assert not on_floor.any(), f"the arm at place slot {slot} covers the tray floor in the camera view"
 
 
+def test_the_arm_at_the_box_packers_outermost_release_points_leaves_the_tray_floor_in_view(cell):
+    """``pipeline.box_packing`` releases anywhere in the box, a small drug up to the walls' margin: the arm there
+    (the capture pose) stays off the tray's inner floor in the camera view, as at the fixed slots."""
+    from inference.box_packing import Spot
+    from inference.grasp_pose import world_to_pixel
+    from inference.run import build_pipeline, load_config
+
+    cell.reset(0, n_drugs=1)
+    m = build_pipeline(load_config(["perception=oracle"]), cell, cell.layout).motion
+    assert m.packer is not None  # the default
+    frame = cell.camera.capture()
+    sx, sy = cell.params.tray_size_m
+    corners = [world_to_pixel([x, y, 0.0], frame.K, frame.T_world_cam) for x, y in
+               ((-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2))]
+    (u0, v0), (u1, v1) = np.min(corners, axis=0), np.max(corners, axis=0)
+    robot_geoms = np.flatnonzero(cell.robot._is_robot)
+    p = m.packer
+    p.choose([1.0, 0.0], 0.025, 0.05)  # the smallest drug (Niu) reaches furthest
+    reach = p.half - p.p.wall_margin_m - 0.0125
+    for sx_, sy_ in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+        xy = reach * np.array([sx_, sy_], float)
+        over = xy @ p.to_tray_box - p.p.toward_tray_m  # the packer's limit toward the tray
+        if over > 0:
+            xy -= over * p.to_tray_box
+        spot = Spot(p.R @ xy, 0.0, 0.0, np.zeros((4, 2)))
+        T = m.place_pose_world(pose([0.1, 0.05, 0.015], top_down(0.3)), 0.025, spot=spot)
+        cell.robot.set_joints_now(m.ik(m.to_base(T), cell.layout.home))
+        geom_map, _ = cell.renderer.segment_depth(cell.data)
+        on_floor = np.isin(geom_map[int(v0) : int(v1), int(u0) : int(u1)], robot_geoms)
+        assert not on_floor.any(), f"the arm at the box corner {(sx_, sy_)} covers the tray floor in the camera view"
+
+
 def test_oracle_grasps_of_a_lone_drug_off_the_image_centre(cell):
     """Off the image centre a drug's side faces, seen in perspective, fill the labels' finger footprints. Grasp
     labels v1 counted them and called a lone box in the open not collision-free; v2 leaves the target's own

@@ -98,6 +98,15 @@ push:                         # inference/push.py: press-and-drag a drug that of
   max_per_target: 2
   limit_learned_by_class: false  # learned instances have no simulator id: true counts their pushes per class
                               # (0.6 pt less declutter, 6 fewer pushes in 50 episodes); false: only max_per_episode
+box_packing:                  # inference/box_packing.py, not in the paper: where in the box each drug is released
+  enabled: true               # the cell remembers what it released (a height map of the box floor): the next drug
+                              # goes to the lowest free spot, upstream first, above the pile there, and the
+                              # transfer keeps its hanging drug above the pile; false: the fixed slots (slot_order)
+  wall_margin_m: 0.012        # footprint edge to the inner walls
+  gap_m: 0.005                # recorded footprints this much larger on every side
+  turns_deg: [0.0, 90.0]      # turns of the drug about the TCP tried at the release
+  sweep_clearance_m: 0.01     # hanging drug above the recorded pile inside the box
+  descent_radius_m: 0.05      # the final descent (this near the release point) is not checked against the pile
 models:
   dir: null                   # null: models/ when it holds these cards, else the shipped weights/ (inference/model_dir.py)
   segmenter: yolo_easb.json   # model cards written by python -m training.export
