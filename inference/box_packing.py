@@ -111,6 +111,19 @@ def footprint_corners(axis_world, across_m: float, along_m: float) -> np.ndarray
     return np.array([h * a + w * b, -h * a + w * b, -h * a - w * b, h * a - w * b])
 
 
+def lying_extent(shape: str, size_m, across_m: float) -> tuple[float, float, float]:
+    """(across, along, height) of a drug held with ``across_m`` between the jaws (the measured jaw gap): the side
+    nearest the gap is across, the longest side of the rest lies along, the remaining one stands up. A box
+    gripped across its thinnest side lies on its edge; a cylinder ([diameter, height]) gripped across its length
+    lies along the jaws."""
+    if shape == "cylinder":
+        d, h = float(size_m[0]), float(size_m[1])
+        return (h, d, d) if abs(across_m - h) < abs(across_m - d) else (d, h, d)
+    dims = sorted(float(x) for x in size_m)  # thinnest, middle, longest
+    k = int(np.argmin([abs(across_m - x) for x in dims[:2]]))
+    return dims[k], dims[2], dims[1 - k]
+
+
 class BoxPacker:
     """The height map of the box floor and the release-point choice (module docstring)."""
 
@@ -199,11 +212,17 @@ class BoxPacker:
                 best = Spot(self.R @ centre_box, float(t), float(support[iy, ix]), corners + centre_box)
         return best
 
-    def record(self, spot: Spot, height_m: float) -> None:
-        """A drug ``height_m`` tall was released at ``spot``: its footprint (``gap_m`` larger) now stands on the
-        pile there."""
+    def record(self, spot: Spot, height_m: float, across_m: float | None = None) -> None:
+        """A drug ``height_m`` tall was released at ``spot``: its footprint (``gap_m`` larger; ``across_m`` wide
+        across the jaws where the jaw gap measured it) now stands on the pile there."""
         centre = spot.corners_box.mean(axis=0)
-        m = self._mask(spot.corners_box - centre, centre, self.p.gap_m)
+        corners = spot.corners_box - centre
+        if across_m is not None:  # the footprint's side along the jaw line, re-scaled to the measured width
+            e = corners[0] - corners[1]  # corners 0 -> 1 run across the jaws (``footprint_corners``)
+            n = float(np.linalg.norm(e))
+            if n > 1e-9:
+                corners = corners + np.outer([1, -1, -1, 1], e / n * 0.5 * (float(across_m) - n))
+        m = self._mask(corners, centre, self.p.gap_m)
         # it rests on the support under its own footprint: the gap around it overlaps its neighbours' gaps
         self.height[m] = np.maximum(self.height[m], spot.support_m + float(height_m))
         self.placed.append(spot)
@@ -239,4 +258,5 @@ class BoxPacker:
         return out
 
 
-__all__ = ["PLACE_SLOTS", "PLACE_SLOT_ORDERS", "SLOT_ORDERS", "BoxPacker", "PackingParams", "Spot", "footprint_corners"]
+__all__ = ["PLACE_SLOTS", "PLACE_SLOT_ORDERS", "SLOT_ORDERS", "BoxPacker", "PackingParams", "Spot", "footprint_corners",
+           "lying_extent"]

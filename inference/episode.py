@@ -28,6 +28,7 @@ from dataclasses import asdict
 
 import numpy as np
 
+from .box_packing import lying_extent
 from .episode_records import Attempt, EpisodeResult, classify
 from .grasp_pose import GraspPoseError, pile_top_z
 from .kinematics import IKError
@@ -171,10 +172,15 @@ class EpisodeRunner:
         across = float(np.clip(target.grasp3d.width_m or dims[-2], dims[0], 0.085))
         return packer.choose(self.motion.place_axis_world(T_grasp), across, dims[-1])
 
-    def _drug_height(self, class_name) -> float:
-        """How tall a released drug lies in the box: its thinnest side (a box flat, a cylinder on its side)."""
-        spec = self.pipe.selector.specs.get(class_name or "")
-        return min(spec.size_mm) / 1000 if spec is not None else 0.04
+    def _record_release(self, a) -> None:
+        """The packer's memory of the drug just released: how it lies, from the jaw gap that held it
+        (``box_packing.lying_extent``: a box gripped across its thinnest side stands on its edge)."""
+        spec = self.pipe.selector.specs.get(a.held_class or "")
+        if spec is None or a.jaw_gap_m is None:
+            self.motion.packer.record(self.spot, 0.04)
+            return
+        across, _, height = lying_extent(spec.shape, np.asarray(spec.size_mm, float) / 1000, float(a.jaw_gap_m))
+        self.motion.packer.record(self.spot, height, across)
 
     def _run(self, a, rec, name, traj, stop_error_m: float | None = None) -> bool:
         res = self.robot.execute(traj, stop_error_m=stop_error_m)
@@ -280,7 +286,7 @@ class EpisodeRunner:
         if not stopped:  # a guarded stop holds above the place pose: the next approach rises from there
             self._retreat(a, rec, plan)
         if self.motion.packer is not None and self.spot is not None:  # the cell's memory: released there
-            self.motion.packer.record(self.spot, self._drug_height(a.held_class))
+            self._record_release(a)
         in_box = set(self.cell.objects_in_box())
         if held in in_box:
             a.success = True

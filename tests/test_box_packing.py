@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from datasets.errors import ConfigError
-from inference.box_packing import BoxPacker, PackingParams, footprint_corners
+from inference.box_packing import BoxPacker, PackingParams, footprint_corners, lying_extent
 
 HALF = 0.13  # the cell's box: 260 x 260 mm inside
 
@@ -83,3 +83,18 @@ def test_bad_packing_keys_name_the_key():
     with pytest.raises(ConfigError, match="box_packing.gap_m: must be >= 0"):
         PackingParams.from_config({"gap_m": -0.01})
     assert PackingParams.from_config({"turns_deg": [0, 90]}).turns_deg == (0.0, 90.0)
+
+
+def test_the_jaw_gap_tells_how_a_drug_lies_and_the_record_takes_its_measured_width():
+    lia = (0.125, 0.07, 0.03)
+    assert lying_extent("box", lia, 0.069) == (0.07, 0.125, 0.03)  # across its width: flat, 30 mm tall
+    assert lying_extent("box", lia, 0.031) == (0.03, 0.125, 0.07)  # across its thickness: on its edge
+    assert lying_extent("cylinder", (0.035, 0.075), 0.034) == (0.035, 0.075, 0.035)  # on its side
+    assert lying_extent("cylinder", (0.035, 0.075), 0.074) == (0.075, 0.035, 0.035)  # along the jaws
+    p = _packer(turns_deg=(0.0,), gap_m=0.0)
+    spot = p.choose([1.0, 0.0], 0.07, 0.125)
+    p.record(spot, 0.07, across_m=0.03)  # predicted 70 mm wide, held across 30 mm: on its edge
+    cells = p.height > 0
+    width = cells.any(axis=0).sum() * p.p.cell_m, cells.any(axis=1).sum() * p.p.cell_m
+    assert sorted(width) == pytest.approx([0.03, 0.125], abs=2 * p.p.cell_m)
+    assert p.max_top() == pytest.approx(0.07)
