@@ -438,19 +438,19 @@ class MotionPlanner:
     def _drug_clears_rims(self, traj, hang: float, reach: float, n: int = 96, place_xy=None) -> bool:
         """Does the drug hanging ``hang`` below the TCP, ``reach`` around it, keep ``rim_clearance_m`` above the
         tray's and the box's rims wherever it is not wholly inside the one or the other, along ``traj``? With a
-        ``packer`` holding a pile, also inside the box: its ``sweep_clearance_m`` above the pile within ``reach``,
-        except in the final descent (``descent_radius_m`` of ``place_xy``)."""
+        ``packer`` holding a pile, also its ``sweep_clearance_m`` above the pile within ``reach`` (over the box and
+        its rim), except in the final descent (``descent_radius_m`` of ``place_xy``)."""
         t = np.linspace(0.0, traj.duration, n)
         P = np.array([(self.T_world_base @ self.kin.forward(q))[:3, 3] for q in traj.sample(t)[0]])
         in_tray = np.all(np.abs(P[:, :2]) <= self.tray_half - reach, axis=1)
         b = (P[:, :2] - self.box_place_world[:2]) @ self.box_R  # box frame
         in_box = np.all(np.abs(b) <= self.box_half - reach, axis=1)
         over = ~(in_tray | in_box)
-        top = max(self.tray_rim_z, self.box_top_z()) + self.p.rim_clearance_m
+        top = max(self.tray_rim_z, self.box_rim_z) + self.p.rim_clearance_m
         if not np.all(P[over, 2] - hang >= top):
             return False
         return self.packer is None or place_xy is None or self.packer.sweep_clears(
-            P[in_box], hang, reach, place_xy, float(self.box_place_world[2]))
+            P[~in_tray], hang, reach, place_xy, float(self.box_place_world[2]))
 
     def _tcp_z(self, traj, t: np.ndarray) -> np.ndarray:
         """The planned TCP's world z at the times ``t``."""
