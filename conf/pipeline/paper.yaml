@@ -102,9 +102,14 @@ box_packing:                  # inference/box_packing.py, not in the paper: wher
   enabled: true               # the cell remembers what it released (a height map of the box floor): the next drug
                               # goes to the lowest free spot, upstream first, above the pile there, and the
                               # transfer keeps its hanging drug above the pile; false: the fixed slots (slot_order)
+  cell_m: 0.005               # height-map cell
   wall_margin_m: 0.012        # footprint edge to the inner walls
   gap_m: 0.005                # recorded footprints this much larger on every side
-  turns_deg: [0.0, 90.0]      # turns of the drug about the TCP tried at the release
+  level_m: 0.01               # supports within this of each other count as equally low
+  align: true                 # turn the drug about the TCP to line up with the box walls (at most 45 deg)
+  turns_deg: [0.0, 90.0]      # turns tried at the release, from the aligned one (align) or as carried
+  toward_tray_m: 0.06         # release point at most this far from the box centre toward the tray (the arm at
+                              # the capture pose stays off the tray floor in the camera view)
   sweep_clearance_m: 0.01     # hanging drug above the recorded pile inside the box
   descent_radius_m: 0.05      # the final descent (this near the release point) is not checked against the pile
 models:
