@@ -258,5 +258,26 @@ class BoxPacker:
         return out
 
 
-__all__ = ["PLACE_SLOTS", "PLACE_SLOT_ORDERS", "SLOT_ORDERS", "BoxPacker", "PackingParams", "Spot", "footprint_corners",
+def spot_for_grasp(packer: BoxPacker | None, axis_world, grasp_width_m: float | None, spec) -> Spot | None:
+    """The release point in the box for a grasp, or None (``packer`` None: the fixed slots). The footprint is the
+    grasp's width across the jaws (at least the drug's thinnest side, at most the 85 mm stroke) by the drug's
+    length; ``axis_world`` is the jaws' axis at the place pose (``MotionPlanner.place_axis_world``)."""
+    if packer is None:
+        return None
+    dims = sorted(np.asarray(spec.size_mm, float) / 1000) if spec is not None else [0.03, 0.06, 0.1]
+    across = float(np.clip(grasp_width_m or dims[-2], dims[0], 0.085))
+    return packer.choose(axis_world, across, dims[-1])
+
+
+def record_release(packer: BoxPacker, spot: Spot, spec, jaw_gap_m: float | None) -> None:
+    """The packer's memory of the drug just released at ``spot``: how it lies, from the jaw gap that held it
+    (``lying_extent``: a box gripped across its thinnest side stands on its edge); 4 cm tall when unknown."""
+    if spec is None or jaw_gap_m is None:
+        packer.record(spot, 0.04)
+        return
+    across, _, height = lying_extent(spec.shape, np.asarray(spec.size_mm, float) / 1000, float(jaw_gap_m))
+    packer.record(spot, height, across)
+
+
+__all__ = ["PLACE_SLOTS", "PLACE_SLOT_ORDERS", "SLOT_ORDERS", "BoxPacker", "PackingParams", "Spot", "footprint_corners", "record_release", "spot_for_grasp",
            "lying_extent"]

@@ -28,7 +28,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from .box_packing import lying_extent
+from .box_packing import record_release, spot_for_grasp
 from .episode_records import Attempt, EpisodeResult, classify
 from .grasp_pose import GraspPoseError, pile_top_z
 from .kinematics import IKError
@@ -143,7 +143,8 @@ class EpisodeRunner:
             tray, pile = self.pipe.tray_size_m, None
             if self.motion.p.shape_end_ratio != 1.0 and tray is not None and target.instance is not None:
                 pile = pile_top_z(p.frame, np.asarray(tray, float) / 2, target.instance.mask)  # the flattened paths
-            self.spot = self._choose_spot(T_grasp, target, spec)
+            self.spot = spot_for_grasp(self.motion.packer, self.motion.place_axis_world(T_grasp),
+                                       target.grasp3d.width_m, spec)
             plan = self.motion.pick(self.robot.state().q, T_grasp, drug_size_m=size, slot=slot, pile_top_z=pile,
                                     spot=self.spot)
             if self.faults is not None and self.faults.fire("plan"):
@@ -161,26 +162,6 @@ class EpisodeRunner:
         a.timings_ms["perception_total"] = (t1 - t0) * 1e3
         rec.plan(plan)
         self._execute(a, rec, target, plan, order)
-
-    def _choose_spot(self, T_grasp, target, spec):
-        """The release point in the box (``inference.box_packing``) for this grasp, or None (fixed slots): the
-        footprint is the grasp's width across the jaws (at least the drug's thinnest side) by the drug's length."""
-        packer = self.motion.packer
-        if packer is None:
-            return None
-        dims = sorted(np.asarray(spec.size_mm, float) / 1000) if spec is not None else [0.03, 0.06, 0.1]
-        across = float(np.clip(target.grasp3d.width_m or dims[-2], dims[0], 0.085))
-        return packer.choose(self.motion.place_axis_world(T_grasp), across, dims[-1])
-
-    def _record_release(self, a) -> None:
-        """The packer's memory of the drug just released: how it lies, from the jaw gap that held it
-        (``box_packing.lying_extent``: a box gripped across its thinnest side stands on its edge)."""
-        spec = self.pipe.selector.specs.get(a.held_class or "")
-        if spec is None or a.jaw_gap_m is None:
-            self.motion.packer.record(self.spot, 0.04)
-            return
-        across, _, height = lying_extent(spec.shape, np.asarray(spec.size_mm, float) / 1000, float(a.jaw_gap_m))
-        self.motion.packer.record(self.spot, height, across)
 
     def _run(self, a, rec, name, traj, stop_error_m: float | None = None) -> bool:
         res = self.robot.execute(traj, stop_error_m=stop_error_m)
@@ -286,7 +267,8 @@ class EpisodeRunner:
         if not stopped:  # a guarded stop holds above the place pose: the next approach rises from there
             self._retreat(a, rec, plan)
         if self.motion.packer is not None and self.spot is not None:  # the cell's memory: released there
-            self._record_release(a)
+            spec = self.pipe.selector.specs.get(a.held_class or "")
+            record_release(self.motion.packer, self.spot, spec, a.jaw_gap_m)
         in_box = set(self.cell.objects_in_box())
         if held in in_box:
             a.success = True

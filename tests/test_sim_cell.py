@@ -223,21 +223,27 @@ def test_a_drug_dropped_into_the_box_is_counted_there(cell):
     assert [g["group_id"] for g in cell.ground_truth()] == [1]
 
 
-def test_the_arm_at_every_place_slot_leaves_the_tray_floor_in_view(cell):
-    """The capture happens at the place pose (no retreat): with the box beside the tray the arm may reach the
-    image edge, never the tray's inner floor (the drugs)."""
+def _tray_floor_box_and_robot_geoms(cell):
+    """The tray floor's bounding box in the camera image, (u0, v0, u1, v1), and the ids of the robot's geoms."""
     from inference.grasp_pose import world_to_pixel
-    from inference.motion import PLACE_SLOTS
-    from inference.run import build_pipeline, load_config
 
-    cell.reset(0, n_drugs=1)
-    m = build_pipeline(load_config(["perception=oracle"]), cell, cell.layout).motion
     frame = cell.camera.capture()
     sx, sy = cell.params.tray_size_m
     corners = [world_to_pixel([x, y, 0.0], frame.K, frame.T_world_cam) for x, y in
                ((-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2))]
     (u0, v0), (u1, v1) = np.min(corners, axis=0), np.max(corners, axis=0)
-    robot_geoms = np.flatnonzero(cell.robot._is_robot)
+    return (u0, v0, u1, v1), np.flatnonzero(cell.robot._is_robot)
+
+
+def test_the_arm_at_every_place_slot_leaves_the_tray_floor_in_view(cell):
+    """The capture happens at the place pose (no retreat): with the box beside the tray the arm may reach the
+    image edge, never the tray's inner floor (the drugs)."""
+    from inference.motion import PLACE_SLOTS
+    from inference.run import build_pipeline, load_config
+
+    cell.reset(0, n_drugs=1)
+    m = build_pipeline(load_config(["perception=oracle"]), cell, cell.layout).motion
+    (u0, v0, u1, v1), robot_geoms = _tray_floor_box_and_robot_geoms(cell)
     for slot in range(len(PLACE_SLOTS)):
         T = m.place_pose_world(pose([0.1, 0.05, 0.015], top_down(0.3)), 0.025, slot)
         cell.robot.set_joints_now(m.ik(m.to_base(T), cell.layout.home))
@@ -250,18 +256,12 @@ def test_the_arm_at_the_box_packers_outermost_release_points_leaves_the_tray_flo
     """``pipeline.box_packing`` releases anywhere in the box, a small drug up to the walls' margin: the arm there
     (the capture pose) stays off the tray's inner floor in the camera view, as at the fixed slots."""
     from inference.box_packing import Spot
-    from inference.grasp_pose import world_to_pixel
     from inference.run import build_pipeline, load_config
 
     cell.reset(0, n_drugs=1)
     m = build_pipeline(load_config(["perception=oracle"]), cell, cell.layout).motion
     assert m.packer is not None  # the default
-    frame = cell.camera.capture()
-    sx, sy = cell.params.tray_size_m
-    corners = [world_to_pixel([x, y, 0.0], frame.K, frame.T_world_cam) for x, y in
-               ((-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2))]
-    (u0, v0), (u1, v1) = np.min(corners, axis=0), np.max(corners, axis=0)
-    robot_geoms = np.flatnonzero(cell.robot._is_robot)
+    (u0, v0, u1, v1), robot_geoms = _tray_floor_box_and_robot_geoms(cell)
     p = m.packer
     p.choose([1.0, 0.0], 0.025, 0.05)  # the smallest drug (Niu) reaches furthest
     reach = p.half - p.p.wall_margin_m - 0.0125
