@@ -42,6 +42,7 @@ PLACE_SLOT_ORDERS = {  # downstream_last: the corners' points, sorted by ``Motio
 }
 PLACE_SLOTS = PLACE_SLOT_ORDERS["corners"]
 SLOT_ORDERS = (*PLACE_SLOT_ORDERS, "downstream_last")
+FILL_FROM = ("upstream", "downstream")
 
 
 @dataclass
@@ -63,6 +64,10 @@ class PackingParams:
     toward_tray_m: float = 0.06
     sweep_clearance_m: float = 0.01  # a hanging drug's bottom above the pile inside the box (as rim_clearance_m)
     descent_radius_m: float = 0.05  # within this of the release point the final descent is not checked
+    # which end of the box fills first along the transfers' arrival direction: upstream (the tray side: later
+    # drugs are flown over the earlier ones, the final descent moves away from them) | downstream (the far side:
+    # nothing is flown over, the final descent moves toward the earlier drugs)
+    fill_from: str = "upstream"
 
     @classmethod
     def from_config(cls, cfg) -> PackingParams:
@@ -78,6 +83,10 @@ class PackingParams:
                 if not isinstance(v, bool):
                     raise ConfigError(f"pipeline.box_packing.{k}: expected true or false, got {v!r}")
                 out[k] = v
+            elif k == "fill_from":
+                if v not in FILL_FROM:
+                    raise ConfigError(f"pipeline.box_packing.fill_from: {v!r} is not one of {list(FILL_FROM)}")
+                out[k] = str(v)
             elif k == "turns_deg":
                 out[k] = tuple(float(t) for t in v)
                 if not out[k]:
@@ -196,9 +205,11 @@ class BoxPacker:
             if not ok.any():  # room smaller than a cell: the cell nearest the centre
                 ok = np.zeros_like(ok)
                 ok[np.argmin(np.abs(self.ys)), np.argmin(np.abs(self.xs))] = True
-            # the footprint's downstream edge (upstream first), then its extent to one side
+            # upstream first: the footprint's downstream edge as far upstream as it goes (downstream first: its
+            # upstream edge as far downstream), then its extent to one side
             reach = np.abs(corners @ self.arrival_box).max()
-            u = X * self.arrival_box[0] + Y * self.arrival_box[1] + reach
+            sense = 1.0 if self.p.fill_from == "upstream" else -1.0
+            u = sense * (X * self.arrival_box[0] + Y * self.arrival_box[1]) + reach
             w = X * side[0] + Y * side[1] + np.abs(corners @ side).max()
             level = np.floor(support / max(self.p.level_m, 1e-6))
             cell = float(self.p.cell_m)

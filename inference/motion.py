@@ -30,6 +30,7 @@ import numpy as np
 
 from .box_packing import PLACE_SLOT_ORDERS, PLACE_SLOTS, SLOT_ORDERS  # noqa: F401 (re-exported)
 from .kinematics import UR5, IKError, choose_nearest, rot_z
+from .motion_params import MotionParams
 from .planner.constraints import check
 from .planner.planner import Planner, PlanningError
 from .planner.retime import Retimed, retime_checked
@@ -49,72 +50,6 @@ def _toward(T_world: np.ndarray, T_world_other: np.ndarray, lead_m: float) -> np
     if lead_m > 0 and n > 1e-9:
         T[:3, 3] += min(lead_m, 0.5 * n) / n * d
     return T
-
-
-@dataclass
-class MotionParams:
-    """``pipeline.motion`` in config (metres)."""
-
-    approach_m: float = 0.08  # pre-grasp height above the grasp
-    tip_clearance_m: float = (
-        0.011  # lowest TCP height above the tray floor (finger tips 10 mm beyond the TCP)
-    )
-    lift_m: float = 0.10  # lift-off above the grasp
-    set_down_m: float = 0.06  # set-down above the place pose
-    place_clearance_m: float = 0.015  # drug bottom above the box floor at the release (drop-in)
-    rim_clearance_m: float = 0.03  # drug bottom above the tray wall / box rim at lift-off / set-down
-    retreat_m: float = 0.08  # straight up after the release (the capture pose)
-    slot_pitch_m: float = 0.06  # spacing of the release points in the box
-    slot_order: str = "corners"  # the order the release points are used in (``SLOT_ORDERS``)
-    via_height_m: float = 0.20  # lowest TCP height of the approach's via point above the tray floor
-    # > 0: the approach's first via point is this far straight above the start (rising out of the box like the
-    # transfer's lift-off), so the quintic carries the move across; 0: the midpoint at ``via_height_m``
-    approach_rise_m: float = 0.0
-    # Leads: each knot next to a rest point also moves this far (world x-y) toward the other end of the move, so
-    # that the base joint is already turning at the knot. With a vertical knot the base starts the quintic at
-    # rest (h1 = θ0 + c τ³ has zero velocity where θ1 = θ0), the other joints do not, and the quintic bulges
-    # upward: the TCP path of a transfer was 1.6x its chord. 0 = the vertical knots.
-    lift_lead_m: float = 0.0  # the transfer's lift-off, toward the box
-    set_down_lead_m: float = 0.0  # the transfer's set-down, back toward the tray
-    approach_rise_lead_m: float = 0.0  # the approach's rise out of the box (``approach_rise_m`` > 0), toward the tray
-    # with leads the transfer flies lower: a plan counts only if its TCP rises at least this far above the grasp
-    # (the loop judges a lift of 5 cm)
-    min_rise_m: float = 0.06
-    # not in the paper: fly each planned 3-5-3 path along its time-optimal time law (``planner.retime``,
-    # TOPP-RA on a grid, certified limits); False = the 3-5-3's own timing (the paper's)
-    time_optimal: bool = False
-    # with time_optimal: the TCP speed cap (m/s) on the first and last segment of each motion whose end is over
-    # the tray or the box (``among_drugs``: lift-off, descent, set-down into the box; not the push's park pose
-    # beside the tray); 0 = the full cap throughout
-    end_speed_m_s: float = 0.0
-    # > 0: the set-down into the box is a guarded move: where the TCP lags its reference by this much (the fingers
-    # or the drug met the drugs already in the box) the arm stops and releases there; 0 = the tracking fault
-    set_down_guard_m: float = 0.0
-    # > 1, with time_optimal: also try each motion's 3-5-3 path with its end segment times scaled by this (a
-    # flatter path through the same waypoints; ``MotionPlanner.plan``), taken where it is faster and clears the
-    # rims and the pile seen in the depth (``fingers_clear``, ``grasp_pose.pile_top_z``); 1 = the planner's own
-    # path only
-    shape_end_ratio: float = 1.0
-
-    @classmethod
-    def from_config(cls, cfg) -> MotionParams:
-        cfg = dict(cfg or {})
-        from datasets.errors import ConfigError
-
-        bad = sorted(set(cfg) - set(cls.__dataclass_fields__))
-        if bad:
-            raise ConfigError(
-                f"pipeline.motion: unknown key(s) {bad}; known: {sorted(cls.__dataclass_fields__)}"
-            )
-        kinds = {k: type(f.default) if isinstance(f.default, (bool, str)) else float
-                 for k, f in cls.__dataclass_fields__.items()}  # fmt: skip
-        for k, v in cfg.items():
-            if kinds[k] is bool and not isinstance(v, bool):
-                raise ConfigError(f"pipeline.motion.{k}: expected true or false, got {v!r}")
-        order = cfg.get("slot_order", cls.slot_order)
-        if order not in SLOT_ORDERS:
-            raise ConfigError(f"pipeline.motion.slot_order: {order!r}; known: {sorted(SLOT_ORDERS)}")
-        return cls(**{k: kinds[k](v) for k, v in cfg.items()})
 
 
 @dataclass
@@ -229,7 +164,10 @@ class MotionPlanner:
         traj = self.planner.plan(waypoints)
         if self.p.time_optimal and retime:
             v = self.p.end_speed_m_s or None
-            ends = tuple(v if self.among_drugs(q) else None for q in (waypoints[0], waypoints[-1]))
+            ends = [v if self.among_drugs(q) else None for q in (waypoints[0], waypoints[-1])]
+            if what in ("approach", "push_approach") and self.p.box_exit_speed_m_s > 0 and self.in_box(waypoints[0]):
+                ends[0] = self.p.box_exit_speed_m_s
+            ends = tuple(ends)
             traj, report = retime_checked(traj, self.limits, self.planner.tcp, end_speed=ends)
             k = self.p.shape_end_ratio
             if accept is not None and k != 1.0 and isinstance(traj, Retimed):
@@ -266,14 +204,20 @@ class MotionPlanner:
         floor[over_tray] = np.maximum(floor[over_tray], pile_top_z)
         return bool(np.all(low[free] >= floor[free] + self.p.rim_clearance_m))
 
+    def in_box(self, q, margin_m: float = 0.02) -> bool:
+        """Is the TCP at ``q`` over the box's inner floor (``margin_m`` beyond it)? False when it is unknown."""
+        if self.box_half is None:
+            return False
+        p = (self.T_world_base @ self.kin.forward(np.asarray(q, dtype=float)))[:2, 3]
+        return bool(np.all(np.abs(self.box_R.T @ (p - self.box_place_world[:2])) <= self.box_half + margin_m))
+
     def among_drugs(self, q, margin_m: float = 0.02) -> bool:
         """Is the TCP at ``q`` over the tray's or the box's inner floor (``margin_m`` beyond it), where the
         fingers may be among the drugs? True when either footprint is unknown."""
         if self.tray_half is None or self.box_half is None:
             return True
         p = (self.T_world_base @ self.kin.forward(np.asarray(q, dtype=float)))[:2, 3]
-        in_box = self.box_R.T @ (p - self.box_place_world[:2])
-        return bool(np.all(np.abs(p) <= self.tray_half + margin_m) or np.all(np.abs(in_box) <= self.box_half + margin_m))
+        return bool(np.all(np.abs(p) <= self.tray_half + margin_m) or self.in_box(q, margin_m))
 
     def _line(self, T_from: np.ndarray, T_to: np.ndarray, q_from) -> np.ndarray:
         """Four joint waypoints on the straight TCP line T_from -> T_to (positions at 0, 1/3, 2/3, 1)."""
@@ -378,6 +322,8 @@ class MotionPlanner:
         # hanging drug clears the rims and that rises min_rise_m is taken, else the old fallback (high, vertical)
         leads = (self.p.lift_lead_m, self.p.set_down_lead_m)
         heights = [low, high] if known and low != high else [high]
+        if len(heights) == 2 and self.p.mixed_heights:  # the mixed ones, where both knots differ
+            heights[1:1] = [m for m in ((low[0], high[1]), (high[0], low[1])) if m not in (low, high)]
         tries = [(h, ld) for h in heights for ld in dict.fromkeys([leads, (0.0, 0.0)])]
         plans = []  # (ok, plan, joint knots, base-frame knots); the last try is the fallback (high, vertical)
         for (lift_dz, set_dz), (lift_lead, set_lead) in tries:

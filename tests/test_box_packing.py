@@ -32,6 +32,13 @@ def test_the_first_drug_goes_upstream_against_a_wall_lined_up_with_the_walls_on_
     assert np.allclose(np.min(np.abs(edges), axis=1), 0.0, atol=1e-9)  # every edge along a wall's direction
 
 
+def test_filled_from_downstream_the_first_drug_goes_against_the_far_wall():
+    p = _packer(fill_from="downstream")
+    spot = p.choose([1.0, 0.0], 0.05, 0.12)
+    # the transfers arrive toward -y: downstream is -y
+    assert spot.corners_box[:, 1].min() == pytest.approx(-(HALF - p.p.wall_margin_m), abs=p.p.cell_m)
+
+
 def test_ten_drugs_of_table_5_fill_the_floor_before_they_stack_and_never_overlap_on_it():
     p = _packer()
     sizes = [(0.07, 0.115, 0.04), (0.07, 0.125, 0.03), (0.06, 0.11, 0.025), (0.05, 0.095, 0.02),
@@ -78,6 +85,8 @@ def test_a_full_box_stacks_where_the_pile_is_lowest_and_the_release_rises_above_
 def test_bad_packing_keys_name_the_key():
     with pytest.raises(ConfigError, match="box_packing: unknown key.*'wall_gap'"):
         PackingParams.from_config({"wall_gap": 0.01})
+    with pytest.raises(ConfigError, match="fill_from: 'sideways' is not one of"):
+        PackingParams.from_config({"fill_from": "sideways"})
     with pytest.raises(ConfigError, match="box_packing.enabled: expected true or false"):
         PackingParams.from_config({"enabled": "yes"})
     with pytest.raises(ConfigError, match="box_packing.gap_m: must be >= 0"):

@@ -74,6 +74,65 @@ def test_knot_leads_shorten_the_transfer_and_fall_back_to_vertical_knots(setup):
 
 
 
+def test_mixed_knot_heights_find_a_faster_transfer_over_a_pile_in_the_box(setup):
+    """``motion.mixed_heights``: with drugs recorded in the box (``pipeline.box_packing``) the transfer also tries
+    the lift-off low and the set-down over the pile (and the reverse): a superset of the tries, so never slower,
+    and here faster (measured 3.03 s against 3.44 s), within the limits."""
+    import dataclasses
+
+    from inference.kinematics import pose, top_down
+
+    cell, pipe = setup
+    m = pipe.motion
+    assert m.packer is not None and not m.p.mixed_heights
+    T = m.grasp_pose_world(pose([0.0, 0.0, 0.03], top_down(0.3)))
+    for _ in range(4):  # four drugs 6 cm tall along the upstream wall
+        m.packer.record(m.packer.choose(m.place_axis_world(T), 0.05, 0.10), 0.06)
+    spot = m.packer.choose(m.place_axis_world(T), 0.05, 0.10)
+    plain = m.pick(cell.q, T, drug_size_m=0.1, spot=spot)
+    m.p = dataclasses.replace(m.p, mixed_heights=True)
+    mixed = m.pick(cell.q, T, drug_size_m=0.1, spot=spot)
+    assert mixed.transfer.duration < plain.transfer.duration - 0.1
+    assert check_trajectory(mixed.transfer, m.limits, m.planner.tcp).ok
+    hang = min(T[2, 3] - m.floor_z + 0.01, 0.1)  # as ``pick`` reckons the drug below the TCP
+    place_xy = (m.T_world_base @ mixed.poses_base["place"])[:2, 3]
+    assert m._drug_clears_rims(mixed.transfer, hang, 0.06, place_xy=place_xy)
+    lift = mixed.poses_base["lift"][2, 3] - m.to_base(T)[2, 3]
+    set_down = mixed.poses_base["set_down"][2, 3] - mixed.poses_base["place"][2, 3]
+    assert lift == pytest.approx(m.p.lift_m) and set_down > m.p.set_down_m + 0.01  # the mixed pair
+
+
+def test_the_rise_out_of_the_box_after_a_release_may_fly_faster_than_the_descent(setup):
+    """``motion.box_exit_speed_m_s``: an approach that starts in the box caps its first segment (the rise out of
+    it, jaws open) at this TCP speed instead of ``end_speed_m_s``; the descent onto the drug keeps the slow cap
+    and the path ends at the same grasp."""
+    import dataclasses
+
+    from inference.kinematics import pose, top_down
+
+    cell, pipe = setup
+    m = pipe.motion
+    assert m.p.time_optimal and m.p.end_speed_m_s == pytest.approx(0.10) and m.p.box_exit_speed_m_s == 0.0
+    T = m.grasp_pose_world(pose([0.0, 0.0, 0.03], top_down(0.3)))
+    q_box = m.pick(cell.q, T).waypoints["transfer"][-1]  # the place pose: approaches start there
+    assert m.in_box(q_box) and not m.in_box(m.ik(m.to_base(T), q_box))
+
+    def tcp_speed(traj, t0, t1):  # the TCP's highest speed over [t0, t1], by finite differences
+        t = np.linspace(t0, t1, 200)
+        P = (m.T_world_base @ m.kin.forward(traj.sample(t)[0]))[:, :3, 3]
+        return float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1) / np.diff(t)))
+
+    slow = m.pick(q_box, T).approach
+    m.p = dataclasses.replace(m.p, box_exit_speed_m_s=0.25)
+    fast = m.pick(q_box, T).approach
+    assert fast.duration < slow.duration - 0.05
+    assert check_trajectory(fast, m.limits, m.planner.tcp).ok
+    assert tcp_speed(slow, 0.0, slow.knots[1]) <= 0.10 * 1.02 < tcp_speed(fast, 0.0, fast.knots[1])
+    for traj in (slow, fast):  # the descent onto the drug keeps its cap
+        assert tcp_speed(traj, traj.knots[2], traj.duration) <= 0.10 * 1.02
+    np.testing.assert_allclose(fast.sample([fast.duration])[0], slow.sample([slow.duration])[0], atol=1e-9)
+
+
 def test_time_optimal_pick_flies_the_same_paths_faster_within_the_limits(setup):
     """``motion.time_optimal``: every motion of a pick is its 3-5-3 path retimed (``planner.retime``), shorter,
     with the certified check passed; the grasp and place poses do not change."""

@@ -81,9 +81,13 @@ motion:                       # heights chosen by measurement (issue 10: outputs
                               # met the drugs already there) and releases there; 0 = a tracking fault
   end_speed_m_s: 0.10         # with time_optimal: TCP cap on each motion's first / last segment where it ends over
                               # the tray or the box, among the drugs (0 = the 250 mm/s cap throughout)
+  box_exit_speed_m_s: 0.0     # with time_optimal: TCP cap on the approach's rise out of the box after a release (the
+                              # jaws open, nothing held; 0 = end_speed_m_s)
   shape_end_ratio: 1.0        # with time_optimal: also try each 3-5-3 path with its end segment times x this (a
                               # flatter path through the same waypoints), taken where faster and clear of the rims
                               # and the pile (MotionPlanner.fingers_clear); 1 = the planner's own path only
+  mixed_heights: false        # not in the paper: also try the transfer with one knot low, the other over the box's
+                              # recorded pile (or the tray wall), not only both low or both high
 push:                         # inference/push.py: press-and-drag a drug that offers no grasp (a wall, a neighbour)
   enabled: true
   distance_m: 0.05            # drag length (shorter where the closed fingers would reach a wall)
@@ -112,6 +116,8 @@ box_packing:                  # inference/box_packing.py, not in the paper: wher
                               # the capture pose stays off the tray floor in the camera view)
   sweep_clearance_m: 0.01     # hanging drug above the recorded pile inside the box
   descent_radius_m: 0.05      # the final descent (this near the release point) is not checked against the pile
+  fill_from: upstream         # which end fills first along the arrival direction: upstream (the tray side; later
+                              # drugs are flown over the earlier ones) | downstream (nothing is flown over)
 models:
   dir: null                   # null: models/ when it holds these cards, else the shipped weights/ (inference/model_dir.py)
   segmenter: yolo_easb.json   # model cards written by python -m training.export
