@@ -63,6 +63,10 @@ class PushParams:
     # learned instances have no simulator id: True counts their pushes per class (``push_key``); False leaves
     # them to ``max_per_episode`` (measured: True lost 0.6 pt of declutter for 6 fewer pushes in 50 episodes)
     limit_learned_by_class: bool = False
+    # not in the paper: without limit_learned_by_class, a learned instance whose footprint centre lies within this
+    # of an earlier pushed one of its class counts as that drug for max_per_target (a push that did not move it
+    # leaves it there); 0 = learned instances limited only by max_per_episode
+    same_drug_m: float = 0.02
     min_move_m: float = 0.01  # the push "moved" the drug when its centre moved this far (judged by the sim)
 
     @classmethod
@@ -89,6 +93,7 @@ class PushAction:
     direction: np.ndarray  # (2,) unit, horizontal
     distance_m: float
     why: str  # what blocks it (walls and their gaps, or the neighbour)
+    centre_world: np.ndarray | None = None  # (2,) the footprint's centre (x, y): where ``push_key`` finds it again
 
 
 @dataclass
@@ -110,13 +115,31 @@ def _drag_room(c: np.ndarray, d: np.ndarray, half: np.ndarray) -> float:
     return float(room)
 
 
-def push_key(inst, by_class: bool = True) -> object:
+def push_key(inst, by_class: bool = True, centre_world=None) -> object:
     """Which drug ``max_per_target`` counts pushes of: the simulator's instance id where the perception has one
     (oracle); learned instances carry none: their class with ``by_class`` (two blocked drugs of one class share
-    the count), else None (not limited per drug, only ``max_per_episode``)."""
+    the count), else their class and footprint centre where given (``pushes_of`` finds it again within
+    ``same_drug_m``), else None (not limited per drug, only ``max_per_episode``)."""
     if inst.group_id is not None:
         return inst.group_id
-    return ("class", inst.class_name) if by_class else None
+    if by_class:
+        return ("class", inst.class_name)
+    if centre_world is not None:
+        return ("at", inst.class_name, *np.round(np.asarray(centre_world, float)[:2], 4).tolist())
+    return None
+
+
+def pushes_of(key, tries: dict, same_drug_m: float) -> int:
+    """How many pushes ``tries`` holds of the drug ``key`` names: for a place key (``push_key``'s "at"), of
+    every pushed drug of its class whose centre lay within ``same_drug_m`` of it (0: none)."""
+    if key is None:
+        return 0
+    if not (isinstance(key, tuple) and key[0] == "at"):
+        return tries.get(key, 0)
+    if same_drug_m <= 0:
+        return 0
+    return sum(n for k, n in tries.items() if isinstance(k, tuple) and k[0] == "at" and k[1] == key[1]
+               and np.hypot(k[2] - key[2], k[3] - key[3]) <= same_drug_m + 1e-9)
 
 
 def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -> PushAction | None:
@@ -137,8 +160,10 @@ def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -
             feet[k], centres[k] = pts, pts[:, :2].mean(axis=0)
     for k in p.ranking:
         inst = p.instances[k]
-        key = push_key(inst, params.limit_learned_by_class)
-        if k not in feet or inst.on_top is False or (key is not None and tries.get(key, 0) >= params.max_per_target):
+        if k not in feet or inst.on_top is False:
+            continue
+        key = push_key(inst, params.limit_learned_by_class, centres[k])
+        if pushes_of(key, tries, params.same_drug_m) >= params.max_per_target:
             continue
         pts = feet[k]
         lo, hi = pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)
@@ -182,7 +207,7 @@ def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -
             continue
         name = f"{inst.class_name}#{inst.group_id}" if inst.group_id is not None else inst.class_name
         return PushAction(k, inst.group_id, inst.class_name, contact, direction, float(length),
-                          f"{name}: " + ", ".join(why))
+                          f"{name}: " + ", ".join(why), centres[k])
     return None
 
 
@@ -248,7 +273,7 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
     a.kind, a.target_class, a.target_group = "push", action.class_name, action.group_id
     a.detail = f"{action.why}; press at {np.round(action.contact_world, 3).tolist()}"
     inst = perception.instances[action.index]
-    key = push_key(inst, params.limit_learned_by_class)
+    key = push_key(inst, params.limit_learned_by_class, action.centre_world)
     if key is not None:
         tries[key] = tries.get(key, 0) + 1
     robot, motion = runner.robot, runner.motion
@@ -318,4 +343,5 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
     return True
 
 
-__all__ = ["PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "park_position", "plan_push", "push_key"]
+__all__ = ["PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "park_position", "plan_push", "push_key",
+           "pushes_of"]

@@ -84,7 +84,8 @@ def test_mixed_knot_heights_find_a_faster_transfer_over_a_pile_in_the_box(setup)
 
     cell, pipe = setup
     m = pipe.motion
-    assert m.packer is not None and not m.p.mixed_heights
+    assert m.packer is not None and m.p.mixed_heights  # the default
+    m.p = dataclasses.replace(m.p, mixed_heights=False)
     T = m.grasp_pose_world(pose([0.0, 0.0, 0.03], top_down(0.3)))
     for _ in range(4):  # four drugs 6 cm tall along the upstream wall
         m.packer.record(m.packer.choose(m.place_axis_world(T), 0.05, 0.10), 0.06)
@@ -112,7 +113,8 @@ def test_the_rise_out_of_the_box_after_a_release_may_fly_faster_than_the_descent
 
     cell, pipe = setup
     m = pipe.motion
-    assert m.p.time_optimal and m.p.end_speed_m_s == pytest.approx(0.10) and m.p.box_exit_speed_m_s == 0.0
+    assert m.p.time_optimal and m.p.end_speed_m_s == pytest.approx(0.10) and m.p.box_exit_speed_m_s == 0.25
+    m.p = dataclasses.replace(m.p, box_exit_speed_m_s=0.0)  # 0: the end_speed_m_s cap
     T = m.grasp_pose_world(pose([0.0, 0.0, 0.03], top_down(0.3)))
     q_box = m.pick(cell.q, T).waypoints["transfer"][-1]  # the place pose: approaches start there
     assert m.in_box(q_box) and not m.in_box(m.ik(m.to_base(T), q_box))

@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 from datasets.errors import ConfigError
 from inference.episode import Attempt, EpisodeRunner
 from inference.pipeline import NothingFound
-from inference.push import PushParams, choose_push, execute_push, plan_push
+from inference.push import PushParams, choose_push, execute_push, plan_push, push_key, pushes_of
 from inference.recording import EpisodeRecorder
 from inference.run import build_pipeline, load_config
 
@@ -67,6 +67,16 @@ def test_push_drags_a_wall_bound_box_away_from_the_wall():
     assert choose_push(p, pipe.tray_size_m, params, tries=full) is not None
     assert choose_push(p, pipe.tray_size_m, by_class, tries={1: 2}) is not None
     assert choose_push(p, pipe.tray_size_m, by_class, tries=full) is None
+    # without by_class: a learned drug is known again by its class and footprint centre (same_drug_m)
+    act = choose_push(p, pipe.tray_size_m, params)
+    here = push_key(p.instances[act.index], False, act.centre_world)
+    assert here[:2] == ("at", "Lia") and pushes_of(here, {here: 2}, params.same_drug_m) == 2
+    assert choose_push(p, pipe.tray_size_m, params, tries={here: 2}) is None
+    moved = ("at", "Lia", here[2] + 0.03, here[3])  # pushed before 3 cm away: another drug
+    other = ("at", "Hyd", here[2], here[3])
+    assert choose_push(p, pipe.tray_size_m, params, tries={moved: 2, other: 2}) is not None
+    off = PushParams.from_config({**cfg.pipeline.push, "same_drug_m": 0.0})
+    assert choose_push(p, pipe.tray_size_m, off, tries={here: 2}) is not None
     with pytest.raises(ConfigError, match="pipeline.push"):
         PushParams.from_config({"distanse_m": 0.05})
 
@@ -104,6 +114,9 @@ def test_a_push_on_an_unnamed_instance_is_judged_on_the_drug_under_the_press_poi
     runner.run(0)
     pushes = [a for a in log if a["kind"] == "push"]
     assert pushes and all(a["cause"] == "push_no_move" and "moved 0 mm" in a["detail"] for a in pushes)
+    # found again where it was pushed (pipeline.push.same_drug_m): pushed max_per_target times, not
+    # max_per_episode (it was pushed 8 times in place on Table 5's learned pile 1, stop 34)
+    assert len(pushes) == runner.push.max_per_target < runner.push.max_per_episode
 
 
 @pytest.mark.parametrize("press_m", [None, 0.015])

@@ -81,12 +81,12 @@ motion:                       # heights chosen by measurement (issue 10: outputs
                               # met the drugs already there) and releases there; 0 = a tracking fault
   end_speed_m_s: 0.10         # with time_optimal: TCP cap on each motion's first / last segment where it ends over
                               # the tray or the box, among the drugs (0 = the 250 mm/s cap throughout)
-  box_exit_speed_m_s: 0.0     # with time_optimal: TCP cap on the approach's rise out of the box after a release (the
+  box_exit_speed_m_s: 0.25    # with time_optimal: TCP cap on the approach's rise out of the box after a release (the
                               # jaws open, nothing held; 0 = end_speed_m_s)
   shape_end_ratio: 1.0        # with time_optimal: also try each 3-5-3 path with its end segment times x this (a
                               # flatter path through the same waypoints), taken where faster and clear of the rims
                               # and the pile (MotionPlanner.fingers_clear); 1 = the planner's own path only
-  mixed_heights: false        # not in the paper: also try the transfer with one knot low, the other over the box's
+  mixed_heights: true         # not in the paper: also try the transfer with one knot low, the other over the box's
                               # recorded pile (or the tray wall), not only both low or both high
 push:                         # inference/push.py: press-and-drag a drug that offers no grasp (a wall, a neighbour)
   enabled: true
@@ -101,7 +101,9 @@ push:                         # inference/push.py: press-and-drag a drug that of
   max_per_episode: 10
   max_per_target: 2
   limit_learned_by_class: false  # learned instances have no simulator id: true counts their pushes per class
-                              # (0.6 pt less declutter, 6 fewer pushes in 50 episodes); false: only max_per_episode
+                              # (0.6 pt less declutter, 6 fewer pushes in 50 episodes); false: by place (below)
+  same_drug_m: 0.02           # not in the paper: a learned instance within this of an earlier pushed one of its class
+                              # is that drug for max_per_target (found again where a push left it); 0 = only max_per_episode
 box_packing:                  # inference/box_packing.py, not in the paper: where in the box each drug is released
   enabled: true               # the cell remembers what it released (a height map of the box floor): the next drug
                               # goes to the lowest free spot, upstream first, above the pile there, and the
