@@ -37,7 +37,7 @@ from .orders import Order
 from .pipeline import NothingFound, Pipeline, Target
 from .planner.planner import PlanningError
 from .planner.trajectory353 import Trajectory
-from .push import PushParams, execute_push
+from .push import PushParams, park_pose_base, push_attempt
 
 
 class EpisodeRunner:
@@ -55,6 +55,7 @@ class EpisodeRunner:
         self.max_attempts = int(ep.get("max_attempts", 0)) or 2 * self.n_drugs + 5
         self.min_lift_m = float(ep.get("min_lift_m", 0.05))
         self.settle_s = float(ep.get("release_settle_s", 0.4))
+        self.recover_to_park = bool(ep.get("recover_to_park", False))  # a miss or slip over the tray: the park pose
         self.log = log or (lambda record: None)
         self.recorder_factory = recorder_factory
         self.faults = pipeline.faults
@@ -88,12 +89,15 @@ class EpisodeRunner:
         traj = Trajectory.from_durations(np.full(3, seconds / 3.0), np.stack([q] * 4))
         return self.robot.execute(traj)
 
-    def _recover(self, rec) -> None:
-        """After a failed motion: open, and go back to the capture posture with a checked plan."""
+    def _recover(self, rec, to_park: bool = False) -> None:
+        """After a failed motion: open, and go back to the capture posture with a checked plan (``to_park``, with
+        ``recover_to_park``: over the tray, to the push's park pose beside it, nearer the next grasp)."""
         self.robot.open_gripper(None)
         q = self.robot.state().q
+        park = park_pose_base(self.motion, q, self.push) if to_park and self.recover_to_park else None
         try:
-            traj, _ = self.motion.move_to(q, self.motion.kin.forward(self.home), "recovery")
+            goal = park if park is not None else self.motion.kin.forward(self.home)
+            traj, _ = self.motion.move_to(q, goal, "recovery")
             res = self.robot.execute(traj)
             rec.motion("recovery", traj, res)
             if res.ok:
@@ -194,7 +198,7 @@ class EpisodeRunner:
             gap = "fully closed" if opening <= 0.0 else f"jaw gap {opening * 1000:.1f} mm"
             a.cause, a.detail = "grasp_missed", f"nothing between the fingers after closing ({gap})"
             rec.event(a.cause)
-            self._recover(rec)
+            self._recover(rec, to_park=True)
             return
         a.jaw_gap_m = float(opening)
         named, why = self.pipe.class_from_jaw_gap(a.target_class, opening)
@@ -237,6 +241,8 @@ class EpisodeRunner:
             a.cause = "slip_drop"
             a.detail = f"lost from the fingers during {lost}" if held is None else f"lift {a.lift_m:.3f} m"
             rec.event(a.cause + ": " + a.detail)
+            if held is None and t_end <= t_apex and self.recover_to_park:  # lost over the tray: not to the box
+                return self._recover(rec, to_park=True)
             if not self._run(a, rec, "transfer", TimeWindow(tr, t_end, tr.duration, settle=True)):
                 self._recover(rec)
                 return
@@ -389,7 +395,7 @@ class EpisodeRunner:
                 end = "error"
                 break
             if a.kind == "perception":
-                if a.cause == "no_grasp" and self._push(seed, attempts, rec, nothing, push_tries, sim0):
+                if a.cause == "no_grasp" and push_attempt(self, seed, attempts, rec, nothing, push_tries, sim0):
                     empty_looks = 0  # the scene changed: look again
                     blocked.discard(attempts[-1].target_group)
                     continue
@@ -451,28 +457,6 @@ class EpisodeRunner:
         )
         rec.close()
         return result
-
-    def _push(self, seed, attempts, rec, nothing, tries, sim0) -> bool:
-        """A push attempt after a perception that found nothing to grasp; False when none was made."""
-        p = getattr(nothing, "perception", None)
-        if not self.push.enabled or p is None or sum(a.kind == "push" for a in attempts) >= self.push.max_per_episode:
-            return False
-        a = Attempt(seed, len(attempts), sim_start_s=self.cell.sim_time_s - sim0)
-        t0, s0 = time.perf_counter(), self.cell.sim_time_s
-        fired0 = dict(self.faults.fired) if self.faults is not None else {}
-        try:
-            if not execute_push(self, a, rec, p, tries):
-                return False
-        except Exception as err:  # noqa: BLE001 -- never crash the loop: record, recover, go on
-            a.kind, a.cause = "push", f"push_error: {type(err).__name__}: {err}"
-            a.detail = traceback.format_exc(limit=8)
-            self._recover(rec)
-        a.faults = self._fired_since(fired0)
-        a.sim_time_s, a.wall_s = self.cell.sim_time_s - s0, time.perf_counter() - t0
-        attempts.append(a)
-        self.log({"type": "attempt", **asdict(a)})
-        rec.event(f"attempt {a.index}: push {'moved' if a.success else a.cause} {a.detail[:200]}")
-        return True
 
     def _lost(self, present: set, in_box: set, attempts) -> list:
         """The pile's drugs now neither in the tray nor in the box nor held: on the table or the floor."""

@@ -21,11 +21,14 @@ the back's end at the park pose flies at the full TCP cap: no drug is near it (`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
 
 import cv2
 import numpy as np
 
+from .episode_records import Attempt
 from .grasp_pose import (
     GraspPoseError,
     footprint_world,
@@ -219,6 +222,19 @@ def park_position(motion, end_world, params: PushParams) -> np.ndarray:
                      motion.floor_z + params.park_height_m])
 
 
+def park_pose_base(motion, q, params: PushParams) -> np.ndarray | None:
+    """Where a failed grasp over the tray recovers to (``episode.recover_to_park``): the park pose
+    (``park_position``) at the TCP's x, in its orientation (base frame); None when ``park_y_m`` is 0 or the TCP
+    at ``q`` is not over the tray."""
+    if not params.park_y_m or motion.tray_half is None:
+        return None
+    T = motion.T_world_base @ motion.kin.forward(np.asarray(q, float))
+    if np.any(np.abs(T[:2, 3]) > motion.tray_half + 0.02):
+        return None
+    T[:3, 3] = park_position(motion, T[:3, 3], params)
+    return motion.to_base(T)
+
+
 def plan_push(motion, q_start, action: PushAction, params: PushParams, yaw_rad: float,
               pile_z: float | None = None) -> PushPlan:
     """Approach (closed fingers onto the press point), drag, and back to ``q_start`` (or to the park pose,
@@ -343,5 +359,31 @@ def execute_push(runner, a, rec, perception, tries: dict) -> bool:
     return True
 
 
-__all__ = ["PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "park_position", "plan_push", "push_key",
-           "pushes_of"]
+def push_attempt(runner, seed, attempts, rec, nothing, tries, sim0) -> bool:
+    """A push attempt of the loop (``episode.EpisodeRunner``) after a perception that found nothing to grasp
+    (``nothing``: its ``NothingFound``): logged as an attempt line; False when none was made."""
+    p = getattr(nothing, "perception", None)
+    if not runner.push.enabled or p is None or sum(a.kind == "push" for a in attempts) >= runner.push.max_per_episode:
+        return False
+    a = Attempt(seed, len(attempts), sim_start_s=runner.cell.sim_time_s - sim0)
+    t0, s0 = time.perf_counter(), runner.cell.sim_time_s
+    fired0 = dict(runner.faults.fired) if runner.faults is not None else {}
+    try:
+        if not execute_push(runner, a, rec, p, tries):
+            return False
+    except Exception as err:  # noqa: BLE001 -- never crash the loop: record, recover, go on
+        a.kind, a.cause = "push", f"push_error: {type(err).__name__}: {err}"
+        a.detail = traceback.format_exc(limit=8)
+        runner._recover(rec)
+    a.faults = runner._fired_since(fired0)
+    a.sim_time_s, a.wall_s = runner.cell.sim_time_s - s0, time.perf_counter() - t0
+    attempts.append(a)
+    runner.log({"type": "attempt", **asdict(a)})
+    rec.event(f"attempt {a.index}: push {'moved' if a.success else a.cause} {a.detail[:200]}")
+    return True
+
+
+__all__ = [
+    "PushAction", "PushParams", "PushPlan", "choose_push", "execute_push", "park_pose_base", "park_position",
+    "plan_push", "push_attempt", "push_key", "pushes_of",
+]

@@ -189,3 +189,25 @@ def test_a_placed_drug_knocked_out_of_the_box_is_reported_lost_and_not_a_success
     (tmp_path / "attempts.jsonl").write_text("".join(json.dumps(a) + "\n" for a in log))
     text = summarise(tmp_path, ["Amo", "Ban", "Cel"])
     assert "| 1 / 1; 2/3 = 66.7 % |" in text
+
+
+@pytest.mark.parametrize("to_park", [False, True])
+def test_a_slip_over_the_tray_recovers_to_the_park_pose_beside_it(to_park):
+    """``episode.recover_to_park``: a drug lost during the lift-off leaves the arm over the tray; it recovers to the
+    push's park pose beside the tray (out of the camera's view, nearer the next grasp), not via the box to the
+    capture pose (false, the default)."""
+    cell = FakeCell([("Amo", 0.05, 0.0, 0.3)])
+    only_slip = [f"faults.{k}=0.0" for k in ("ik", "plan", "depth", "model_empty", "collision")]
+    runner, log = _runner(cell, ["faults=all10", *only_slip, "faults.slip=1.0", "episode.max_consecutive_failures=1",
+                                 f"episode.recover_to_park={str(to_park).lower()}"])
+    res = runner.run(0)
+    assert log[0]["cause"] == "slip_drop" and res.loop_errors == 0 and len(log) == 1
+    assert log[0]["detail"].endswith(("the lift-off", "the rise"))
+    m, push = runner.motion, runner.push
+    tcp = (m.T_world_base @ m.kin.forward(runner.robot.state().q))[:3, 3]
+    park = np.array([tcp[0], push.park_y_m, m.floor_z + push.park_height_m])
+    if to_park:
+        np.testing.assert_allclose(tcp, park, atol=1e-3)
+        assert not m.among_drugs(runner.robot.state().q)
+    else:  # carried on to the place pose in the box, where the next capture happens
+        assert m.in_box(runner.robot.state().q)
