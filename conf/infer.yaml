@@ -30,7 +30,7 @@ episode:
   max_attempts: 0             # 0 = 2 * n_drugs + 5
   min_lift_m: 0.05            # success: lifted >= 5 cm between the fingers ...
   release_settle_s: 0.2       # ... and inside the box this long after the release (was 0.4)
-  recover_to_park: false      # not in the paper: a grasp that missed or slipped over the tray recovers to the push's
+  recover_to_park: true       # not in the paper: a grasp that missed or slipped over the tray recovers to the push's
                               # park pose beside it (pipeline.push.park_y_m), not to the capture pose above the box
 
 planner:

@@ -194,8 +194,8 @@ def test_a_placed_drug_knocked_out_of_the_box_is_reported_lost_and_not_a_success
 @pytest.mark.parametrize("to_park", [False, True])
 def test_a_slip_over_the_tray_recovers_to_the_park_pose_beside_it(to_park):
     """``episode.recover_to_park``: a drug lost during the lift-off leaves the arm over the tray; it recovers to the
-    push's park pose beside the tray (out of the camera's view, nearer the next grasp), not via the box to the
-    capture pose (false, the default)."""
+    push's park pose beside the tray (out of the camera's view, nearer the next grasp; the default), not on to
+    the place pose in the box (false)."""
     cell = FakeCell([("Amo", 0.05, 0.0, 0.3)])
     only_slip = [f"faults.{k}=0.0" for k in ("ik", "plan", "depth", "model_empty", "collision")]
     runner, log = _runner(cell, ["faults=all10", *only_slip, "faults.slip=1.0", "episode.max_consecutive_failures=1",
