@@ -290,5 +290,7 @@ def record_release(packer: BoxPacker, spot: Spot, spec, jaw_gap_m: float | None)
     packer.record(spot, height, across)
 
 
-__all__ = ["PLACE_SLOTS", "PLACE_SLOT_ORDERS", "SLOT_ORDERS", "BoxPacker", "PackingParams", "Spot", "footprint_corners", "record_release", "spot_for_grasp",
-           "lying_extent"]
+__all__ = [
+    "FILL_FROM", "PLACE_SLOTS", "PLACE_SLOT_ORDERS", "SLOT_ORDERS", "BoxPacker", "PackingParams", "Spot",
+    "footprint_corners", "lying_extent", "record_release", "spot_for_grasp",
+]

@@ -272,7 +272,7 @@ class EpisodeRunner:
         self._hold(self.settle_s)
         if not stopped:  # a guarded stop holds above the place pose: the next approach rises from there
             self._retreat(a, rec, plan)
-        if self.motion.packer is not None and self.spot is not None:  # the cell's memory: released there
+        if self.spot is not None:  # the packer's memory (a spot comes only from it): released there
             spec = self.pipe.selector.specs.get(a.held_class or "")
             record_release(self.motion.packer, self.spot, spec, a.jaw_gap_m)
         in_box = set(self.cell.objects_in_box())

@@ -204,6 +204,13 @@ class MotionPlanner:
         floor[over_tray] = np.maximum(floor[over_tray], pile_top_z)
         return bool(np.all(low[free] >= floor[free] + self.p.rim_clearance_m))
 
+    def over_tray(self, q, margin_m: float = 0.02) -> bool:
+        """Is the TCP at ``q`` over the tray's inner floor (``margin_m`` beyond it)? False when it is unknown."""
+        if self.tray_half is None:
+            return False
+        p = (self.T_world_base @ self.kin.forward(np.asarray(q, dtype=float)))[:2, 3]
+        return bool(np.all(np.abs(p) <= self.tray_half + margin_m))
+
     def in_box(self, q, margin_m: float = 0.02) -> bool:
         """Is the TCP at ``q`` over the box's inner floor (``margin_m`` beyond it)? False when it is unknown."""
         if self.box_half is None:
@@ -216,8 +223,7 @@ class MotionPlanner:
         fingers may be among the drugs? True when either footprint is unknown."""
         if self.tray_half is None or self.box_half is None:
             return True
-        p = (self.T_world_base @ self.kin.forward(np.asarray(q, dtype=float)))[:2, 3]
-        return bool(np.all(np.abs(p) <= self.tray_half + margin_m) or self.in_box(q, margin_m))
+        return self.over_tray(q, margin_m) or self.in_box(q, margin_m)
 
     def _line(self, T_from: np.ndarray, T_to: np.ndarray, q_from) -> np.ndarray:
         """Four joint waypoints on the straight TCP line T_from -> T_to (positions at 0, 1/3, 2/3, 1)."""

@@ -226,11 +226,9 @@ def park_pose_base(motion, q, params: PushParams) -> np.ndarray | None:
     """Where a failed grasp over the tray recovers to (``episode.recover_to_park``): the park pose
     (``park_position``) at the TCP's x, in its orientation (base frame); None when ``park_y_m`` is 0 or the TCP
     at ``q`` is not over the tray."""
-    if not params.park_y_m or motion.tray_half is None:
+    if not params.park_y_m or not motion.over_tray(q):
         return None
     T = motion.T_world_base @ motion.kin.forward(np.asarray(q, float))
-    if np.any(np.abs(T[:2, 3]) > motion.tray_half + 0.02):
-        return None
     T[:3, 3] = park_position(motion, T[:3, 3], params)
     return motion.to_base(T)
 
