@@ -33,6 +33,13 @@ _SECTIONS = {
     "controller",
     "collision",
 }
+# the keys of the sections read as plain dicts (a misspelt one would silently keep its default)
+_SECTION_KEYS = {
+    "controller": {"natural_frequency_hz", "damping_ratio", "settle_s", "max_tracking_error_m", "jaw_still_m_s",
+                   "jaw_timeout_s"},
+    "joints": {"position_limit_deg", "torque_limit_nm", "armature", "damping"},
+    "collision": {"include_gripper", "stop_on_collision"},
+}
 
 
 @dataclass(frozen=True)
@@ -139,6 +146,10 @@ class CellLayout:
             raise ConfigError(f"{source}: base.position_world must be [x, y, z] metres, got {pos.tolist()}")
         if min(box.inner_size_m) <= 0 or box.wall_height_m <= 0:
             raise ConfigError(f"{source}: box.inner_size_m and box.wall_height_m must be > 0")
+        for section, known in _SECTION_KEYS.items():
+            unknown = sorted(set(cfg.get(section) or {}) - known)
+            if unknown:
+                raise ConfigError(f"{source}: {section}: unknown key(s) {unknown}; known: {sorted(known)}")
         joints = dict(cfg.get("joints") or {})
         for key in ("torque_limit_nm", "armature", "damping"):
             if key in joints and len(joints[key]) != 6:

@@ -39,6 +39,8 @@ from .planner.trajectory353 import Trajectory
 FLIP = np.diag([-1.0, -1.0, 1.0, 1.0])  # half turn about the TCP z axis
 # the open fingers' reach around the TCP (half the 85 mm stroke plus a finger), for ``fingers_clear``
 APPROACH_REACH_M = 0.055
+# motions that start with a straight rise from among the drugs holding nothing (``empty_rise_speed_m_s``)
+EMPTY_RISES = ("push_back", "recovery")
 # the fixed release points in the box (``slot_order``, without ``box_packing``): inference.box_packing
 
 
@@ -167,6 +169,8 @@ class MotionPlanner:
             ends = [v if self.among_drugs(q) else None for q in (waypoints[0], waypoints[-1])]
             if what in ("approach", "push_approach") and self.p.box_exit_speed_m_s > 0 and self.in_box(waypoints[0]):
                 ends[0] = self.p.box_exit_speed_m_s
+            if what in EMPTY_RISES and self.p.empty_rise_speed_m_s > 0 and ends[0] is not None:
+                ends[0] = self.p.empty_rise_speed_m_s
             ends = tuple(ends)
             traj, report = retime_checked(traj, self.limits, self.planner.tcp, end_speed=ends)
             k = self.p.shape_end_ratio

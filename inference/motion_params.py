@@ -46,6 +46,10 @@ class MotionParams:
     # not in the paper, with time_optimal: the TCP cap on the first segment of an approach that starts in the box
     # (the rise out of it after a release: the jaws open, nothing held, the drug below); 0 = end_speed_m_s
     box_exit_speed_m_s: float = 0.0
+    # not in the paper, with time_optimal: the same for the straight rise at the start of the push's way back
+    # (``push_back``: the closed fingers beside the pushed drug) and of a recovery (the jaws opened, nothing held);
+    # 0 = end_speed_m_s
+    empty_rise_speed_m_s: float = 0.0
     # > 0: the set-down into the box is a guarded move: where the TCP lags its reference by this much (the fingers
     # or the drug met the drugs already in the box) the arm stops and releases there; 0 = the tracking fault
     set_down_guard_m: float = 0.0

@@ -81,6 +81,36 @@ def test_push_drags_a_wall_bound_box_away_from_the_wall():
         PushParams.from_config({"distanse_m": 0.05})
 
 
+def _tcp_speed(motion, traj, t0, t1):
+    """The TCP's highest speed over [t0, t1] of a trajectory, by finite differences."""
+    t = np.linspace(t0, t1, 200)
+    P = (motion.T_world_base @ motion.kin.forward(traj.sample(t)[0]))[:, :3, 3]
+    return float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1) / np.diff(t)))
+
+
+def test_the_push_back_rises_from_the_drag_at_the_empty_rise_cap():
+    """``motion.empty_rise_speed_m_s``: the push's way back starts with a straight rise beside the pushed drug
+    (closed fingers, nothing held); it flies at this cap instead of ``end_speed_m_s``, and ends at the same park
+    pose. The drag and the approach's descent keep the slow cap."""
+    import dataclasses
+
+    cell = WallCell([("Lia", 0.05, WALL_Y - 0.035, 0.0)])
+    cfg, pipe = _pipe(cell)
+    m, params = pipe.motion, PushParams.from_config(cfg.pipeline.push)
+    assert m.p.empty_rise_speed_m_s == pytest.approx(0.25) and m.p.end_speed_m_s == pytest.approx(0.10)
+    act = choose_push(pipe.perceive(), pipe.tray_size_m, params)
+    fast = plan_push(m, cell.state().q, act, params, pipe.reference_yaw())
+    m.p = dataclasses.replace(m.p, empty_rise_speed_m_s=0.0)  # 0: the end_speed_m_s cap
+    slow = plan_push(m, cell.state().q, act, params, pipe.reference_yaw())
+    assert fast.back.duration < slow.back.duration - 0.05
+    assert _tcp_speed(m, slow.back, 0.0, slow.back.knots[1]) <= 0.10 * 1.02 < _tcp_speed(m, fast.back, 0.0, fast.back.knots[1])
+    np.testing.assert_allclose(fast.back.sample([fast.back.duration])[0], slow.back.sample([slow.back.duration])[0],
+                               atol=1e-9)
+    ap = fast.approach
+    assert _tcp_speed(m, ap, ap.knots[2], ap.duration) <= 0.10 * 1.02
+    assert fast.durations["drag"] == pytest.approx(slow.durations["drag"])
+
+
 def test_loop_pushes_then_gives_up_on_a_drug_that_does_not_move():
     """The stand-in never moves a pushed drug: the loop pushes it max_per_target times, logs each push with its
     cause, and ends with "nothing graspable" -- no crash, no grasp attempt counted."""

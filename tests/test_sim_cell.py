@@ -183,6 +183,45 @@ def test_oracle_pick_of_an_isolated_box(cell):
     assert cell.objects_in_tray() == []
 
 
+@pytest.mark.parametrize("jaw_still_m_s", [0.001, 0.005])
+def test_a_close_across_a_turned_box_ends_when_the_jaws_stall_and_the_box_turns_in_during_the_lift(
+    cell, jaw_still_m_s
+):
+    """``controller.jaw_still_m_s``: closing 17 deg off the box's axis, the jaws stall on its corners and then
+    creep (about 1.5 mm/s) as the box turns between the pads; the close is done when they move slower than the
+    setting. At the default (5 mm/s, a real gripper's "object detected") it returns at the stall; at 1 mm/s it
+    waits out the creep up to ``jaw_timeout_s``. Either way the lift holds the box, turned in between the pads."""
+    assert cell.robot.jaw_still_m_s == pytest.approx(0.005)  # conf/robot/ur5.yaml
+    cell.reset(2, classes=["Amo"])
+    (inst,) = cell.ground_truth()
+    frame = cell.camera.capture()
+    g = dict(next(g for g in inst["grasps"] if g["collision_free"] and g["on_top"]))
+    g["angle_rad"] += 0.3
+    grasp = grasp_to_world(Grasp2D.from_meta(g), frame.depth_m, frame.K, frame.T_world_cam, inst["mask"])
+    robot, kin = cell.robot, cell.layout.kinematics()
+    q_above = _ik_near(kin, cell.layout.T_base_world @ grasp.pregrasp(0.10), robot.state().q)
+    q_grasp = _ik_near(kin, cell.layout.T_base_world @ grasp.T_world_tcp, q_above)
+    robot.open_gripper(grasp.opening_m + 0.01)
+    for q in (q_above, q_grasp):
+        assert robot.move_joints(q).ok
+    default = robot.jaw_still_m_s
+    robot.jaw_still_m_s = jaw_still_m_s
+    try:
+        t0 = robot.time_s
+        robot.close_gripper()
+        took = robot.time_s - t0
+    finally:
+        robot.jaw_still_m_s = default
+    if jaw_still_m_s >= 0.005:
+        assert took < 0.3
+    else:
+        assert took > 0.5
+    assert robot.move_joints(q_above).ok
+    robot.wait(0.5)
+    assert cell.held_object() == inst["group_id"]
+    assert robot.state().gripper_opening_m == pytest.approx(0.0495, abs=0.0015)  # turned in: the box's width
+
+
 def test_arm_collision_with_the_tray_is_reported_not_raised(cell):
     cell.reset(3, n_drugs=1)
     robot, kin = cell.robot, cell.layout.kinematics()
@@ -209,6 +248,8 @@ def test_bad_inputs_get_clear_errors(cell):
         SimCell.from_config({"robot": {"tool_offset": [0.0, 0.0, 0.15]}})
     with pytest.raises(ConfigError, match="unknown key"):
         load_layout({"bse": {}})
+    with pytest.raises(ConfigError, match=r"controller: unknown key\(s\) \['jaw_stil_m_s'\]"):
+        load_layout({"controller": {"jaw_stil_m_s": 0.005}})
     with pytest.raises(IKError):
         cell.layout.kinematics().inverse(pose([2.0, 0.0, 0.0], top_down(0.0)))
 

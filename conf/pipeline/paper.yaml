@@ -83,6 +83,8 @@ motion:                       # heights chosen by measurement (issue 10: outputs
                               # the tray or the box, among the drugs (0 = the 250 mm/s cap throughout)
   box_exit_speed_m_s: 0.25    # with time_optimal: TCP cap on the approach's rise out of the box after a release (the
                               # jaws open, nothing held; 0 = end_speed_m_s)
+  empty_rise_speed_m_s: 0.25  # with time_optimal, not in the paper: the same for the rise at the start of the push's
+                              # way back (closed fingers beside the pushed drug) and of a recovery (jaws opened)
   shape_end_ratio: 1.0        # with time_optimal: also try each 3-5-3 path with its end segment times x this (a
                               # flatter path through the same waypoints), taken where faster and clear of the rims
                               # and the pile (MotionPlanner.fingers_clear); 1 = the planner's own path only

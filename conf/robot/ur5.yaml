@@ -51,6 +51,11 @@ controller:                            # inference.sim.controller.JointTracker, 
   damping_ratio: 1.0
   settle_s: 0.05                      # after a trajectory: hold the end point this long (was 0.15; errors < 1 mm)
   max_tracking_error_m: 0.02          # TCP error beyond this aborts a motion (a fault, like a UR protective stop)
+  jaw_still_m_s: 0.005                # the gripper's close is done when the jaw gap moves slower than this (10 checks
+                                      # of 5 steps in a row; a real gripper's "object detected"): a drug closed on
+                                      # off its axis stalls the jaws, then turns in between them during the lift
+                                      # (was 0.001: the close waited out that creep, up to the timeout) ...
+  jaw_timeout_s: 1.0                  # ... or after this long
 
 collision:
   include_gripper: true               # gripper geoms (palm, fingers, pads) touching tray/box/table also count

@@ -65,6 +65,10 @@ class SimRobot:
         self.stroke_m = gripper.params.stroke_m
         self.settle_steps = int(round(float(ctrl.get("settle_s", 0.15)) / model.opt.timestep))
         self.max_error_m = float(ctrl.get("max_tracking_error_m", 0.02))
+        # the close is done once the jaws move slower than this (a real gripper's "object detected": the fingers
+        # stalled on the force limit) or after the timeout; a drug turning between the pads creeps on below it
+        self.jaw_still_m_s = float(ctrl.get("jaw_still_m_s", 1e-3))
+        self.jaw_timeout_s = float(ctrl.get("jaw_timeout_s", 1.0))
         self.limits, self.tcp_cap = load_limits()
         self.tcp_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, arm.tcp_site)
         # contact monitor: robot geoms (arm links, flange, optionally the gripper) x cell geoms
@@ -277,14 +281,15 @@ class SimRobot:
         return self.execute(move)
 
     # -- gripper -------------------------------------------------------------------------------------
-    def _settle_jaw(self, target: float | None, timeout_s: float = 1.0) -> None:
-        """Step (arm holding) until the jaw reaches ``target`` (or, closing, stops moving)."""
+    def _settle_jaw(self, target: float | None) -> None:
+        """Step (arm holding) until the jaw reaches ``target`` (or, closing, moves slower than
+        ``controller.jaw_still_m_s`` for 10 checks), at most ``controller.jaw_timeout_s``."""
         dt = self.model.opt.timestep
         still, prev = 0, self.gripper.opening()
-        for _ in range(int(timeout_s / dt / 5)):
+        for _ in range(int(self.jaw_timeout_s / dt / 5)):
             self.hold(5)
             w = self.gripper.opening()
-            moving = abs(w - prev) / (5 * dt) > 1e-3
+            moving = abs(w - prev) / (5 * dt) > self.jaw_still_m_s
             prev = w
             still = 0 if moving else still + 1
             if target is not None and abs(w - target) < 5e-4 and still >= 4:
