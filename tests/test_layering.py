@@ -33,3 +33,22 @@ def test_every_package_has_a_docstring():
     for pkg in ("sim_datagen", "datasets", "training", "inference", "evaluation"):
         doc = ast.get_docstring(ast.parse((ROOT / pkg / "__init__.py").read_text()))
         assert doc and len(doc) > 80, pkg
+
+
+def test_table2_scored_runs_are_tracked_and_their_checkpoints_are_not():
+    """The seg_ablation study resumes on a fresh clone from the eval.json / metrics.csv kept in git (.gitignore)."""
+    import shutil
+    import subprocess
+
+    import pytest
+
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout: .gitignore is not in effect")
+    run = "reports/paper/seg_ablation/runs/yolov5_s0"
+
+    def ignored(path: str) -> bool:
+        return subprocess.run(["git", "check-ignore", "-q", path], cwd=ROOT).returncode == 0
+
+    assert not ignored(f"{run}/eval.json") and not ignored(f"{run}/metrics.csv")
+    assert ignored(f"{run}/checkpoints/last.ckpt") and ignored(f"{run}/onnx/best.onnx") and ignored(f"{run}/run.rrd")
+    assert ignored("reports/paper/picking/picking.md") and ignored("reports/quick/quick.md")
