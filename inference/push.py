@@ -71,6 +71,10 @@ class PushParams:
     # leaves it there); 0 = learned instances limited only by max_per_episode
     same_drug_m: float = 0.02
     min_move_m: float = 0.01  # the push "moved" the drug when its centre moved this far (judged by the sim)
+    # not in the paper: when no drug marked on top (the simulator's ``on_top``, oracle perception) can be pushed,
+    # the covered ones are tried, best-ranked first: a tilted box resting on another may count as covered where
+    # its lower edge meets the drug below, and a stack may leave none on top; False = on-top drugs only
+    covered_fallback: bool = True
 
     @classmethod
     def from_config(cls, cfg) -> PushParams:
@@ -147,9 +151,10 @@ def pushes_of(key, tries: dict, same_drug_m: float) -> int:
 
 def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -> PushAction | None:
     """The best-ranked on-top drug of the perception ``p`` (none of which offers a grasp) that can be pushed:
-    pressed on its interior (the ridge of the mask's distance transform, nearest its centroid) and dragged away from the walls within ``wall_zone_m`` of its
-    footprint (weighted by how near they are), or away from its nearest neighbour. ``tries``: ``push_key`` ->
-    pushes so far (``max_per_target`` of them rule a drug out). None when no drug can be pushed."""
+    pressed on its interior (the ridge of the mask's distance transform, nearest its centroid) and dragged away
+    from the walls within ``wall_zone_m`` of its footprint (weighted by how near they are), or away from its
+    nearest neighbour; then, with ``covered_fallback``, the drugs marked covered (``on_top`` False). ``tries``:
+    ``push_key`` -> pushes so far (``max_per_target`` of them rule a drug out). None when no drug can be pushed."""
     if tray_size_m is None:
         return None
     tries = tries or {}
@@ -161,9 +166,11 @@ def choose_push(p, tray_size_m, params: PushParams, tries: dict | None = None) -
         pts = footprint_world(inst.mask, frame.depth_m, frame.K, frame.T_world_cam)
         if len(pts):
             feet[k], centres[k] = pts, pts[:, :2].mean(axis=0)
-    for k in p.ranking:
+    covered = [k for k in p.ranking if p.instances[k].on_top is False]
+    order = [k for k in p.ranking if k not in covered] + (covered if params.covered_fallback else [])
+    for k in order:
         inst = p.instances[k]
-        if k not in feet or inst.on_top is False:
+        if k not in feet:
             continue
         key = push_key(inst, params.limit_learned_by_class, centres[k])
         if pushes_of(key, tries, params.same_drug_m) >= params.max_per_target:

@@ -36,7 +36,8 @@ def test_every_package_has_a_docstring():
 
 
 def test_table2_scored_runs_are_tracked_and_their_checkpoints_are_not():
-    """The seg_ablation study resumes on a fresh clone from the eval.json / metrics.csv kept in git (.gitignore)."""
+    """The seg_ablation study resumes on a fresh clone from the scored runs' eval.json kept in git (.gitignore);
+    a run's metrics.csv and checkpoints stay out (an unfinished run's would be committed half-written)."""
     import shutil
     import subprocess
 
@@ -49,6 +50,6 @@ def test_table2_scored_runs_are_tracked_and_their_checkpoints_are_not():
     def ignored(path: str) -> bool:
         return subprocess.run(["git", "check-ignore", "-q", path], cwd=ROOT).returncode == 0
 
-    assert not ignored(f"{run}/eval.json") and not ignored(f"{run}/metrics.csv")
-    assert ignored(f"{run}/checkpoints/last.ckpt") and ignored(f"{run}/onnx/best.onnx") and ignored(f"{run}/run.rrd")
+    assert not ignored(f"{run}/eval.json")
+    assert ignored(f"{run}/metrics.csv") and ignored(f"{run}/checkpoints/last.ckpt") and ignored(f"{run}/onnx/best.onnx") and ignored(f"{run}/run.rrd")
     assert ignored("reports/paper/picking/picking.md") and ignored("reports/quick/quick.md")

@@ -81,6 +81,23 @@ def test_push_drags_a_wall_bound_box_away_from_the_wall():
         PushParams.from_config({"distanse_m": 0.05})
 
 
+def test_a_drug_marked_covered_is_pushed_when_no_drug_on_top_can_be():
+    """Oracle seeds 72 and 75 (stop 35) ended "nothing graspable" with 5 and 3 drugs left, all marked covered (a
+    tilted box resting on the one below counts as covered there); the push then falls back to them."""
+    cell = WallCell([("Lia", 0.05, WALL_Y - 0.035, 0.0)])
+    cfg, pipe = _pipe(cell)
+    p = pipe.perceive()
+    for inst in p.instances:
+        inst.on_top = False
+    params = PushParams.from_config(cfg.pipeline.push)
+    assert params.covered_fallback
+    act = choose_push(p, pipe.tray_size_m, params)
+    assert act is not None and act.group_id == 1 and "wall y+" in act.why
+    strict = PushParams.from_config({**cfg.pipeline.push, "covered_fallback": False})
+    assert choose_push(p, pipe.tray_size_m, strict) is None
+    assert choose_push(p, pipe.tray_size_m, params, tries={1: params.max_per_target}) is None
+
+
 def _tcp_speed(motion, traj, t0, t1):
     """The TCP's highest speed over [t0, t1] of a trajectory, by finite differences."""
     t = np.linspace(t0, t1, 200)

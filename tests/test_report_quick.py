@@ -95,3 +95,9 @@ def test_curve_flattening_from_metrics_csv(tmp_path):
     assert [r["flat"] for r in out] == ["yes", "no (still moving)", "unknown (one validation)",
                                         "unknown (no metrics.csv)"]  # fmt: skip
     assert out[0]["change"] == "+0.0030" and out[0]["n"] == 3
+    # a scored run from git holds only its eval.json (.gitignore): the curve comes from its val_curve
+    scored = tmp_path / "scored"
+    scored.mkdir()
+    (scored / "eval.json").write_text(json.dumps({"map50": 0.9, "val_curve": [0.88, 0.91, 0.912]}))
+    (row,) = curve_status([scored], tol=0.005)
+    assert row["flat"] == "yes" and row["n"] == 3 and row["last"] == "0.9120"

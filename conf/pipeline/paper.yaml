@@ -106,6 +106,8 @@ push:                         # inference/push.py: press-and-drag a drug that of
                               # (0.6 pt less declutter, 6 fewer pushes in 50 episodes); false: by place (below)
   same_drug_m: 0.02           # not in the paper: a learned instance within this of an earlier pushed one of its class
                               # is that drug for max_per_target (found again where a push left it); 0 = only max_per_episode
+  covered_fallback: true      # not in the paper: no on-top drug pushable (oracle's on_top) -> try the covered ones
+                              # (a tilted box resting on another can count as covered; stop 35: oracle seeds 72, 75)
 box_packing:                  # inference/box_packing.py, not in the paper: where in the box each drug is released
   enabled: true               # the cell remembers what it released (a height map of the box floor): the next drug
                               # goes to the lowest free spot, upstream first, above the pile there, and the

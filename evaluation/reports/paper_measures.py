@@ -157,18 +157,28 @@ def measured_values(out: Path, sections: list[str]) -> dict:
     return values
 
 
+def validation_curve(run: Path) -> list[float]:
+    """The monitored validation metric of a study run, in order: from its ``metrics.csv`` files, else from the
+    ``val_curve`` its scored ``eval.json`` keeps (the part of a scored run that git tracks)."""
+    vals: list[float] = []
+    for f in sorted(run.glob("**/metrics.csv")):
+        with open(f, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        col = next((c for c in SEG_MONITORS if rows and c in rows[0]), None)
+        if col:
+            vals += [float(r[col]) for r in rows if r.get(col) not in (None, "")]
+    cache = run / "eval.json"
+    if not vals and cache.is_file():
+        vals = [float(v) for v in json.loads(cache.read_text()).get("val_curve", [])]
+    return vals
+
+
 def curve_status(run_dirs: list[Path], tol: float) -> list[dict]:
     """Per study run: its validations of the monitored metric (metrics.csv) and whether the last two differ by
     at most ``tol`` (flattened); one validation -> "unknown (one validation)"."""
     out = []
     for run in run_dirs:
-        vals: list[float] = []
-        for f in sorted(run.glob("**/metrics.csv")):
-            with open(f, newline="") as fh:
-                rows = list(csv.DictReader(fh))
-            col = next((c for c in SEG_MONITORS if rows and c in rows[0]), None)
-            if col:
-                vals += [float(r[col]) for r in rows if r.get(col) not in (None, "")]
+        vals = validation_curve(run)
         row = {"run": run.name, "n": len(vals), "last": "-", "previous": "-", "change": "-"}
         if len(vals) >= 2:
             change = vals[-1] - vals[-2]

@@ -239,7 +239,10 @@ def score_run(name: str, seed: int, ckpt: Path, samples: list, rc: DictConfig, c
     onnx_path = export_checkpoint(ckpt, cache.parent / "onnx", input_hw(rc.eval.imgsz))
     metrics, _ = evaluate_onnx(onnx_path, samples, rc.eval)
     row = {k: metrics[k] for k in (*METRICS, "per_class_map50", "per_class_map", "class_names", "conf")}
-    row.update(variant=name, seed=seed, checkpoint=str(ckpt))
+    from evaluation.reports.paper_measures import validation_curve
+
+    # the run's validation curve goes with its scores: git keeps eval.json, not the run folder (.gitignore)
+    row.update(variant=name, seed=seed, checkpoint=str(ckpt), val_curve=validation_curve(Path(ckpt).parent.parent))
     cache.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(cache, json.dumps(row, indent=2))
     print(
