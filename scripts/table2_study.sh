@@ -17,11 +17,13 @@ OUT=${OUT:-reports/paper/seg_ablation}
 EXTRA_ITEM=""
 if [ -n "${EXTRA:-}" ]; then EXTRA_ITEM=",'$EXTRA'"; fi
 BUDGET="report.budget=['experiment=seg_cpu','trainer.max_time=null'$EXTRA_ITEM]"
+ONLY_ARG=()  # VARIANTS="'YOLO-EASB'" (comma-separated, quoted row names): only these rows now
+if [ -n "${VARIANTS:-}" ]; then ONLY_ARG=("report.only=[$VARIANTS]"); fi
 THREADS_ARG=()
 if [ -n "${THREADS:-}" ]; then THREADS_ARG=("torch_threads=$THREADS" "report.eval.threads=$THREADS"); fi
 for seed in ${SEEDS:-0 1}; do
   echo "== $(date -u +%FT%TZ) seed $seed -> $OUT/runs"
-  python -m evaluation report=seg_ablation report_dir="$OUT" "$BUDGET" "report.seeds=[$seed]" "${THREADS_ARG[@]}"
+  python -m evaluation report=seg_ablation report_dir="$OUT" "$BUDGET" "report.seeds=[$seed]" "${ONLY_ARG[@]}" "${THREADS_ARG[@]}"
 done
 if [ "${AGGREGATE:-1}" = 1 ]; then
   python -m evaluation report=seg_ablation report_dir="$OUT" "$BUDGET"

@@ -35,17 +35,24 @@ def validate(cfg: DictConfig) -> None:
         if not ok:
             raise ConfigError(f"{key}: {msg}")
 
-    need(int(cfg.n_scenes) >= 0, "n_scenes", f"must be >= 0, got {cfg.n_scenes}")
-    need(int(cfg.num_shards) >= 1, "num_shards", f"must be >= 1, got {cfg.num_shards}")
+    def number(key: str, kind=int):
+        value = OmegaConf.select(cfg, key)
+        try:
+            return kind(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{key}: must be a{'n integer' if kind is int else ' number'}, got {value!r}") from None
+
+    need(number("n_scenes") >= 0, "n_scenes", f"must be >= 0, got {cfg.n_scenes}")
+    need(number("num_shards") >= 1, "num_shards", f"must be >= 1, got {cfg.num_shards}")
     need(
-        0 <= int(cfg.shard_id) < int(cfg.num_shards),
+        0 <= number("shard_id") < number("num_shards"),
         "shard_id",
         f"must be in [0, num_shards={cfg.num_shards}), got {cfg.shard_id}",
     )
-    need(int(cfg.min_drugs) >= 1, "min_drugs", f"must be >= 1, got {cfg.min_drugs}")
-    need(int(cfg.max_drugs) <= 10, "max_drugs", f"at most 10 drugs fit the tray, got {cfg.max_drugs}")
+    need(number("min_drugs") >= 1, "min_drugs", f"must be >= 1, got {cfg.min_drugs}")
+    need(number("max_drugs") <= 10, "max_drugs", f"at most 10 drugs fit the tray, got {cfg.max_drugs}")
     need(
-        int(cfg.min_drugs) <= int(cfg.max_drugs),
+        number("min_drugs") <= number("max_drugs"),
         "min_drugs",
         f"min_drugs={cfg.min_drugs} > max_drugs={cfg.max_drugs}",
     )
@@ -54,14 +61,14 @@ def validate(cfg: DictConfig) -> None:
         "split_ratios",
         f"need 3 non-negative train/val/test weights, got {list(cfg.split_ratios)}",
     )
-    need(int(cfg.preview) >= 0, "preview", f"must be >= 0, got {cfg.preview}")
+    need(number("preview") >= 0, "preview", f"must be >= 0, got {cfg.preview}")
     need(
-        float(cfg.settle.max_sim_s) > float(cfg.settle.min_sim_s),
+        number("settle.max_sim_s", float) > number("settle.min_sim_s", float),
         "settle.max_sim_s",
         "must exceed settle.min_sim_s",
     )
-    need(0 < float(cfg.lowres.scale) <= 1, "lowres.scale", f"must be in (0, 1], got {cfg.lowres.scale}")
-    need(int(cfg.render.tex_px) >= 8, "render.tex_px", f"must be >= 8, got {cfg.render.tex_px}")
+    need(0 < number("lowres.scale", float) <= 1, "lowres.scale", f"must be in (0, 1], got {cfg.lowres.scale}")
+    need(number("render.tex_px") >= 8, "render.tex_px", f"must be >= 8, got {cfg.render.tex_px}")
     out = Path(str(cfg.out))
     try:
         out.mkdir(parents=True, exist_ok=True)

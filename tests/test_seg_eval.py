@@ -276,3 +276,31 @@ def test_the_confusion_matrix_counts_mistaken_and_missed_instances():
     counts = mod.confusion(Seg(), [sample], conf=0.25, iou=0.5)
     assert counts.tolist() == [[1, 0, 0], [1, 0, 1]]  # the second B: no detection on it -> missed
     assert "| B | 1 | **0** | 1 | 0.0% |" in mod.table(counts, ["A", "B"])
+
+
+def test_ablation_only_trains_the_named_rows_and_rejects_unknown_names(tmp_path, monkeypatch):
+    from hydra import compose, initialize_config_dir
+
+    from datasets.errors import ConfigError
+    from evaluation.reports import seg_ablation
+
+    with initialize_config_dir(config_dir=str(seg_ablation.CONF_DIR), version_base=None):
+        def cfg(only):
+            return compose("eval", overrides=["report=seg_ablation", f"report_dir={tmp_path}", f"report.only={only}",
+                                            f"report.eval.data_root={tmp_path}"])
+
+        with pytest.raises(ConfigError, match=r"^report\.only: \['YOLOv5\+BiFP'\] not among"):
+            seg_ablation.run(cfg("['YOLOv5+BiFP']"))
+
+        class Trained(Exception):
+            pass
+
+        def train_run(overrides, run_dir):
+            raise Trained(run_dir.name)
+
+        monkeypatch.setattr(seg_ablation, "load_split", lambda rc, names: ([object()], []))
+        monkeypatch.setattr(seg_ablation, "train_run", train_run)
+        with pytest.raises(Trained, match="^yolo_easb_s0$"):
+            seg_ablation.run(cfg("['YOLO-EASB']"))
+        with pytest.raises(Trained, match="^yolov5_s0$"):
+            seg_ablation.run(cfg("null"))

@@ -269,6 +269,10 @@ def test_bad_config_one_line_error(tmp_path):
 
     with pytest.raises(ConfigError, match=r"^min_drugs"):
         validate(make_cfg(tmp_path, "min_drugs=5", "max_drugs=2"))
+    with pytest.raises(ConfigError, match=r"^preview: must be an integer, got '1\*16'"):
+        validate(make_cfg(tmp_path, "preview=1*16"))
+    with pytest.raises(ConfigError, match=r"^lowres\.scale: must be a number"):
+        validate(make_cfg(tmp_path, "lowres.scale=half"))
     blocker = tmp_path / "file"
     blocker.write_text("x")
     with pytest.raises(ConfigError, match=r"^out: "):

@@ -7,6 +7,7 @@ variants:                 # row name -> training overrides (keys of conf/model/y
   YOLOv5+BiFPNC: [model=yolov5_seg, model.net.neck=bifpnc]
   YOLO-EASB: [model=yolo_easb]
 seeds: [0, 1]
+only: null                # a list of row names: train/score only these now, e.g. report.only=['YOLO-EASB']
 # Shared by every run: the CPU recipe (n scale, imgsz 320, AdamW, compiled forward) for a fixed 2 epochs of the
 # 2100 training scenes of data/synth/v2 (4200 images, ~6 min per run on 2 cores), validated once at the end.
 # A fixed epoch count, not a time budget, so a slower variant is not handed fewer updates.

@@ -260,6 +260,10 @@ def run(cfg: DictConfig) -> Path:
         raise ConfigError(
             "report.seeds and report.variants must be non-empty (the paper's 4 variants, >= 2 seeds)"
         )
+    only = [str(n) for n in rc.get("only") or []]
+    unknown = [n for n in only if n not in rc.variants]
+    if unknown:
+        raise ConfigError(f"report.only: {unknown} not among report.variants {list(rc.variants)}")
     class_names = [str(c) for c in rc.eval.get("classes") or DEFAULT_CLASS_NAMES]
     samples, bad = load_split(rc.eval, class_names)
     if not samples:
@@ -276,6 +280,8 @@ def run(cfg: DictConfig) -> Path:
             )
     else:
         for name, overrides in rc.variants.items():
+            if only and name not in only:
+                continue
             for seed in rc.seeds:
                 run_dir = report_dir / "runs" / f"{slug(name)}_s{seed}"
                 cache = run_dir / "eval.json"
