@@ -8,6 +8,7 @@ the segmentation trainer through ``training.train.train`` with a ``max_time`` st
 from __future__ import annotations
 
 import csv
+import warnings
 from pathlib import Path
 
 import lightning as L
@@ -144,6 +145,43 @@ def test_keyboard_interrupt_validates_and_saves_the_final_state(tmp_path):
     assert last["global_step"] == trainer.global_step == 7
     assert torch.equal(last["state_dict"]["lin.weight"], model.lin.weight.detach())
     assert model.validated_at == [7]
+
+
+class KillAtBatch(Callback):
+    """Stands for a SIGKILL or a lost machine: an exception out of the fit after ``n`` training batches."""
+
+    def __init__(self, n: int):
+        self.n, self.seen = n, 0
+
+    def on_train_batch_end(self, trainer, *args):
+        self.seen += 1
+        if self.seen == self.n:
+            raise RuntimeError("killed")
+
+
+def test_a_killed_run_resumes_from_its_last_epoch_end(tmp_path):
+    """Validation every 3 epochs, killed in the 3rd before its validation: last.ckpt is the end of epoch 2
+    (step 8; before, no last.ckpt existed until step 12), and the run resumes there at an epoch boundary."""
+    model, trainer, _ = _fit(tmp_path, [KillAtBatch(10)], max_epochs=4, check_val_every_n_epoch=3)
+    with pytest.raises(RuntimeError, match="killed"):
+        trainer.fit(model, _loader(), _loader())
+    assert model.validated_at == [] and _last(tmp_path)["global_step"] == 8
+    resumed = tmp_path / "resumed"
+    model2, trainer2, _ = _fit(resumed, max_epochs=4, check_val_every_n_epoch=3)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        trainer2.fit(model2, _loader(), _loader(), ckpt_path=tmp_path / "ckpt" / "last.ckpt")
+    assert not [w for w in caught if "before the epoch ended" in str(w.message)]
+    assert model2.validated_at == [12, 16]
+    _assert_final_state(model2, trainer2, resumed)
+
+
+def test_last_every_epoch_off_keeps_only_validated_checkpoints(tmp_path):
+    model, trainer, ckpt = _fit(tmp_path, [KillAtBatch(10)], max_epochs=4, check_val_every_n_epoch=3)
+    ckpt.last_every_epoch = False
+    with pytest.raises(RuntimeError, match="killed"):
+        trainer.fit(model, _loader(), _loader())
+    assert not (tmp_path / "ckpt" / "last.ckpt").exists()
 
 
 def test_seg_trainer_max_time_stop_between_validations(tmp_path, monkeypatch):

@@ -25,16 +25,21 @@ class FinalStateCheckpoint(ModelCheckpoint):
       after every validation, improved or not;
     - at ``on_train_end`` (timer, max_epochs/max_steps, early stopping) and on a ``KeyboardInterrupt``, runs
       one more validation of the final weights if the last optimizer step was not validated (the logger gets
-      its row, top-k ranks it, early stopping and the module see it), then writes ``last.ckpt``.
+      its row, top-k ranks it, early stopping and the module see it), then writes ``last.ckpt``;
+    - with ``last_every_epoch`` (default), also writes ``last.ckpt`` at every training-epoch end, a resume point
+      between validations: a killed run (SIGKILL, a lost machine) loses at most one epoch, not
+      ``check_val_every_n_epoch`` of them, and resumes at an epoch boundary (no "resuming mid-epoch"
+      warning). The fit's end still validates and writes the final state over it.
 
     Other exceptions are re-raised untouched (the state may be broken). Everything else (``monitor``, ``mode``,
     ``save_top_k``, ``filename``, ...) is ``ModelCheckpoint``'s.
     """
 
-    def __init__(self, *args, final_validation: bool = True, **kwargs):
+    def __init__(self, *args, final_validation: bool = True, last_every_epoch: bool = True, **kwargs):
         kwargs["save_on_train_epoch_end"] = False
         super().__init__(*args, **kwargs)
         self.final_validation = bool(final_validation)
+        self.last_every_epoch = bool(last_every_epoch)
         self._validated_step = -1
         self._last_saved_step = -1
 
@@ -45,6 +50,16 @@ class FinalStateCheckpoint(ModelCheckpoint):
         self._validated_step = trainer.global_step
         if self.save_last and self._last_saved_step != trainer.global_step and not trainer.fast_dev_run:
             self._save_last_checkpoint(trainer, self._monitor_candidates(trainer))
+
+    def on_train_epoch_end(self, trainer, pl_module) -> None:
+        super().on_train_epoch_end(trainer, pl_module)  # saves nothing: save_on_train_epoch_end is False
+        if not (self.save_last and self.last_every_epoch) or trainer.fast_dev_run or trainer.sanity_checking:
+            return
+        # A resume point only: it leaves the step marks alone, so a validation at this same step (the fit's
+        # final one) still ranks top-k and writes last.ckpt again.
+        marks = self._last_global_step_saved, self._last_checkpoint_saved, self._last_saved_step
+        ModelCheckpoint._save_last_checkpoint(self, trainer, self._monitor_candidates(trainer))
+        self._last_global_step_saved, self._last_checkpoint_saved, self._last_saved_step = marks
 
     def _save_last_checkpoint(self, trainer, monitor_candidates) -> None:
         super()._save_last_checkpoint(trainer, monitor_candidates)

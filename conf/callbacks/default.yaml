@@ -6,6 +6,7 @@ model_checkpoint:
   monitor: ${model.monitor}
   mode: ${model.monitor_mode}
   save_last: true
+  last_every_epoch: true     # also a resume point at every epoch end: a killed run loses <= 1 epoch
   save_top_k: 1
   auto_insert_metric_name: false
 early_stopping:
