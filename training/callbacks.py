@@ -57,9 +57,9 @@ class FinalStateCheckpoint(ModelCheckpoint):
             return
         # A resume point only: it leaves the step marks alone, so a validation at this same step (the fit's
         # final one) still ranks top-k and writes last.ckpt again.
-        marks = self._last_global_step_saved, self._last_checkpoint_saved, self._last_saved_step
-        ModelCheckpoint._save_last_checkpoint(self, trainer, self._monitor_candidates(trainer))
-        self._last_global_step_saved, self._last_checkpoint_saved, self._last_saved_step = marks
+        marks = self._last_global_step_saved, self._last_checkpoint_saved
+        ModelCheckpoint._save_last_checkpoint(self, trainer, self._monitor_candidates(trainer))  # not _last_saved_step
+        self._last_global_step_saved, self._last_checkpoint_saved = marks
 
     def _save_last_checkpoint(self, trainer, monitor_candidates) -> None:
         super()._save_last_checkpoint(trainer, monitor_candidates)

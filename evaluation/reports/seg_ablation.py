@@ -24,6 +24,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from datasets.errors import ConfigError, DataError
 from datasets.labelme import DEFAULT_CLASS_NAMES
+from evaluation.reports.paper_measures import validation_curve
 from evaluation.reports.segmentation import (
     VARIANT_NAMES,
     _pct,
@@ -239,8 +240,6 @@ def score_run(name: str, seed: int, ckpt: Path, samples: list, rc: DictConfig, c
     onnx_path = export_checkpoint(ckpt, cache.parent / "onnx", input_hw(rc.eval.imgsz))
     metrics, _ = evaluate_onnx(onnx_path, samples, rc.eval)
     row = {k: metrics[k] for k in (*METRICS, "per_class_map50", "per_class_map", "class_names", "conf")}
-    from evaluation.reports.paper_measures import validation_curve
-
     # the run's validation curve goes with its scores: git keeps eval.json, not the run folder (.gitignore)
     row.update(variant=name, seed=seed, checkpoint=str(ckpt), val_curve=validation_curve(Path(ckpt).parent.parent))
     cache.parent.mkdir(parents=True, exist_ok=True)
