@@ -222,7 +222,7 @@ def test_a_study_run_is_trained_by_one_process_at_a_time(tmp_path):
     import subprocess
     import sys
 
-    from evaluation.reports.grasp_study import claim_run, release_run
+    from evaluation.reports.run_lock import claim_run, release_run
 
     run = tmp_path / "runs" / "iaffga_s1"
     assert claim_run(run) == 0 and (run / ".lock").read_text() == str(os.getpid())

@@ -1,5 +1,6 @@
 """evaluation.coco_eval: pycocotools mask AP per class, greedy IoU-0.5 matching, precision/recall."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -304,3 +305,36 @@ def test_ablation_only_trains_the_named_rows_and_rejects_unknown_names(tmp_path,
             seg_ablation.run(cfg("['YOLO-EASB']"))
         with pytest.raises(Trained, match="^yolov5_s0$"):
             seg_ablation.run(cfg("null"))
+
+
+def test_ablation_skips_a_run_another_live_process_holds_and_releases_its_own(tmp_path, monkeypatch):
+    import subprocess
+
+    from hydra import compose, initialize_config_dir
+
+    from evaluation.reports import seg_ablation
+
+    class Trained(Exception):
+        pass
+
+    def train_run(overrides, run_dir):
+        assert (run_dir / ".lock").read_text() == str(os.getpid())  # held while it trains
+        raise Trained(run_dir.name)
+
+    monkeypatch.setattr(seg_ablation, "load_split", lambda rc, names: ([object()], []))
+    monkeypatch.setattr(seg_ablation, "train_run", train_run)
+    held = tmp_path / "runs" / "yolov5_s0"
+    held.mkdir(parents=True)
+    holder = subprocess.Popen(["sleep", "60"])
+    try:
+        (held / ".lock").write_text(str(holder.pid))
+        with initialize_config_dir(config_dir=str(seg_ablation.CONF_DIR), version_base=None):
+            cfg = compose("eval", overrides=["report=seg_ablation", f"report_dir={tmp_path}",
+                                             f"report.eval.data_root={tmp_path}", "report.seeds=[0]"])
+            with pytest.raises(Trained, match="^yolov5_e_a_sppfcspc_s0$"):  # the held first row is skipped
+                seg_ablation.run(cfg)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert (held / ".lock").read_text() == str(holder.pid)  # not ours: left alone
+    assert not (tmp_path / "runs" / "yolov5_e_a_sppfcspc_s0" / ".lock").exists()  # ours: released on the way out

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import time
 from pathlib import Path
 
@@ -30,6 +29,7 @@ from evaluation.reports.grasp import (
     uptime,
     write_atomic,
 )
+from evaluation.reports.run_lock import claim_run, release_run
 
 
 def score_run(cfg: DictConfig, ckpt: Path, run_dir: Path, root: Path) -> dict:
@@ -140,41 +140,6 @@ def trial_again(cfg: DictConfig, run_dir: Path, res: dict, root: Path) -> dict:
            "physical": physical(records, int(st.physical_targets), int(rc.physical.workers), int(cfg.seed))}
     write_atomic(run_dir / "eval.json", json.dumps(res, indent=2, default=float))
     return res
-
-
-def claim_run(run_dir: Path) -> int:
-    """Take ``run_dir`` for this process (its ``.lock`` holds our pid): 0 when taken, else the pid of the live
-    process that holds it. Several processes may then share one report folder without training one run twice;
-    a lock whose process is gone is taken over."""
-    from sim_datagen.writer import pid_alive
-
-    run_dir.mkdir(parents=True, exist_ok=True)
-    lock = run_dir / ".lock"
-    for _ in range(3):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            try:
-                pid = int(lock.read_text().strip() or 0)
-            except (OSError, ValueError):
-                pid = 0
-            if pid and pid != os.getpid() and pid_alive(pid):
-                return pid
-            lock.unlink(missing_ok=True)  # stale: its process is gone
-            continue
-        with os.fdopen(fd, "w") as f:
-            f.write(str(os.getpid()))
-        return 0
-    raise RuntimeError(f"{lock}: could not take the lock")
-
-
-def release_run(run_dir: Path) -> None:
-    lock = run_dir / ".lock"
-    try:
-        if int(lock.read_text().strip() or 0) == os.getpid():
-            lock.unlink()
-    except (OSError, ValueError):
-        pass
 
 
 def retime(cfg: DictConfig, out: Path, root: Path, runs: dict[str, list[dict]]) -> None:

@@ -8,7 +8,9 @@ the per-class mAP50 table in the paper's layout. Whether the paper's ordering ho
 numbers, never assumed.
 
 Finished runs are reused: ``<report_dir>/runs/<variant>_s<seed>/eval.json`` marks a scored run (rerunning with
-the same ``report_dir`` resumes; a run killed mid-training resumes from its ``checkpoints/last.ckpt``), and ``report.runs_from`` scores the runs of a Hydra multirun folder
+the same ``report_dir`` resumes; a run killed mid-training resumes from its ``checkpoints/last.ckpt``; a run that
+another live process is training, its ``.lock`` naming that process, is skipped, so several processes can share
+the study), and ``report.runs_from`` scores the runs of a Hydra multirun folder
 (``python -m training -m model=yolo_easb model.net.spp=sppf,e_a_sppfcspc model.net.neck=fpn_pan,bifpnc seed=0,1``)
 without training anything.
 """
@@ -25,6 +27,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from datasets.errors import ConfigError, DataError
 from datasets.labelme import DEFAULT_CLASS_NAMES
 from evaluation.reports.paper_measures import validation_curve
+from evaluation.reports.run_lock import claim_run, release_run
 from evaluation.reports.segmentation import (
     VARIANT_NAMES,
     _pct,
@@ -284,7 +287,15 @@ def run(cfg: DictConfig) -> Path:
             for seed in rc.seeds:
                 run_dir = report_dir / "runs" / f"{slug(name)}_s{seed}"
                 cache = run_dir / "eval.json"
-                if not cache.exists():
+                if cache.exists():
+                    ckpt = Path(json.loads(cache.read_text())["checkpoint"])
+                    per_run.setdefault(name, []).append(score_run(name, int(seed), ckpt, samples, rc, cache))
+                    continue
+                holder = claim_run(run_dir)
+                if holder:
+                    print(f"== {run_dir} is being trained by process {holder}: skipped here (not in this table)")
+                    continue
+                try:
                     print(f"== training {name} seed {seed} -> {run_dir}")
                     same_data = [f"data.root={rc.eval.data_root}"]  # train on the data set that is scored
                     threads = [f"torch_threads={cfg.torch_threads}"] if cfg.get("torch_threads") else []
@@ -293,9 +304,9 @@ def run(cfg: DictConfig) -> Path:
                         [*map(str, overrides), *budget, *same_data, *threads, f"seed={seed}", "test=false", *resume],
                         run_dir,
                     )
-                else:
-                    ckpt = Path(json.loads(cache.read_text())["checkpoint"])
-                per_run.setdefault(name, []).append(score_run(name, int(seed), ckpt, samples, rc, cache))
+                    per_run.setdefault(name, []).append(score_run(name, int(seed), ckpt, samples, rc, cache))
+                finally:
+                    release_run(run_dir)
     order = [n for n in rc.variants if n in per_run] + [n for n in per_run if n not in rc.variants]
     agg = aggregate({n: per_run[n] for n in order})
     from evaluation.reports.paper_measures import curve_status, render_curves
