@@ -113,7 +113,8 @@ def test_the_rise_out_of_the_box_after_a_release_may_fly_faster_than_the_descent
 
     cell, pipe = setup
     m = pipe.motion
-    assert m.p.time_optimal and m.p.end_speed_m_s == pytest.approx(0.10) and m.p.box_exit_speed_m_s == 0.25
+    end = m.p.end_speed_m_s
+    assert m.p.time_optimal and 0 < end < 0.25 and m.p.box_exit_speed_m_s == 0.25
     m.p = dataclasses.replace(m.p, box_exit_speed_m_s=0.0)  # 0: the end_speed_m_s cap
     T = m.grasp_pose_world(pose([0.0, 0.0, 0.03], top_down(0.3)))
     q_box = m.pick(cell.q, T).waypoints["transfer"][-1]  # the place pose: approaches start there
@@ -129,9 +130,9 @@ def test_the_rise_out_of_the_box_after_a_release_may_fly_faster_than_the_descent
     fast = m.pick(q_box, T).approach
     assert fast.duration < slow.duration - 0.05
     assert check_trajectory(fast, m.limits, m.planner.tcp).ok
-    assert tcp_speed(slow, 0.0, slow.knots[1]) <= 0.10 * 1.02 < tcp_speed(fast, 0.0, fast.knots[1])
+    assert tcp_speed(slow, 0.0, slow.knots[1]) <= end * 1.02 < tcp_speed(fast, 0.0, fast.knots[1])
     for traj in (slow, fast):  # the descent onto the drug keeps its cap
-        assert tcp_speed(traj, traj.knots[2], traj.duration) <= 0.10 * 1.02
+        assert tcp_speed(traj, traj.knots[2], traj.duration) <= end * 1.02
     np.testing.assert_allclose(fast.sample([fast.duration])[0], slow.sample([slow.duration])[0], atol=1e-9)
 
 

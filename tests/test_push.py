@@ -114,17 +114,18 @@ def test_the_push_back_rises_from_the_drag_at_the_empty_rise_cap():
     cell = WallCell([("Lia", 0.05, WALL_Y - 0.035, 0.0)])
     cfg, pipe = _pipe(cell)
     m, params = pipe.motion, PushParams.from_config(cfg.pipeline.push)
-    assert m.p.empty_rise_speed_m_s == pytest.approx(0.25) and m.p.end_speed_m_s == pytest.approx(0.10)
+    end = m.p.end_speed_m_s
+    assert m.p.empty_rise_speed_m_s == pytest.approx(0.25) and 0 < end < 0.25
     act = choose_push(pipe.perceive(), pipe.tray_size_m, params)
     fast = plan_push(m, cell.state().q, act, params, pipe.reference_yaw())
     m.p = dataclasses.replace(m.p, empty_rise_speed_m_s=0.0)  # 0: the end_speed_m_s cap
     slow = plan_push(m, cell.state().q, act, params, pipe.reference_yaw())
     assert fast.back.duration < slow.back.duration - 0.05
-    assert _tcp_speed(m, slow.back, 0.0, slow.back.knots[1]) <= 0.10 * 1.02 < _tcp_speed(m, fast.back, 0.0, fast.back.knots[1])
+    assert _tcp_speed(m, slow.back, 0.0, slow.back.knots[1]) <= end * 1.02 < _tcp_speed(m, fast.back, 0.0, fast.back.knots[1])
     np.testing.assert_allclose(fast.back.sample([fast.back.duration])[0], slow.back.sample([slow.back.duration])[0],
                                atol=1e-9)
     ap = fast.approach
-    assert _tcp_speed(m, ap, ap.knots[2], ap.duration) <= 0.10 * 1.02
+    assert _tcp_speed(m, ap, ap.knots[2], ap.duration) <= end * 1.02
     assert fast.durations["drag"] == pytest.approx(slow.durations["drag"])
 
 

@@ -79,8 +79,9 @@ motion:                       # heights chosen by measurement (issue 10: outputs
                               # (inference/planner/retime.py, TOPP-RA, certified limits); false = the 3-5-3's timing
   set_down_guard_m: 0.005     # the set-down into the box stops on contact (TCP lag > 5 mm: the fingers or the drug
                               # met the drugs already there) and releases there; 0 = a tracking fault
-  end_speed_m_s: 0.10         # with time_optimal: TCP cap on each motion's first / last segment where it ends over
-                              # the tray or the box, among the drugs (0 = the 250 mm/s cap throughout)
+  end_speed_m_s: 0.15         # with time_optimal: TCP cap on each motion's first / last segment where it ends over
+                              # the tray or the box, among the drugs (0 = the 250 mm/s cap throughout); stop 36:
+                              # 0.10 -> 0.15 (README, "Pick and place": the end-segment cap)
   box_exit_speed_m_s: 0.25    # with time_optimal: TCP cap on the approach's rise out of the box after a release (the
                               # jaws open, nothing held; 0 = end_speed_m_s)
   empty_rise_speed_m_s: 0.25  # with time_optimal, not in the paper: the same for the rise at the start of the push's
