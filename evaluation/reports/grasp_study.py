@@ -29,7 +29,7 @@ from evaluation.reports.grasp import (
     uptime,
     write_atomic,
 )
-from evaluation.reports.run_lock import claim_run, release_run
+from evaluation.reports.run_lock import claim_run, release_run, run_claimed
 
 
 def score_run(cfg: DictConfig, ckpt: Path, run_dir: Path, root: Path) -> dict:
@@ -74,14 +74,9 @@ def run_study(cfg: DictConfig, out: Path, root: Path) -> dict:
                 res["train_min"] = fit_minutes(run_dir, res.get("train_min", float("nan")))
                 runs.setdefault(model, []).append(res)
                 continue
-            holder = claim_run(run_dir)
-            if holder:
-                print(f"== {run_dir} is being trained by process {holder}: skipped here (not in this table)")
-                continue
-            try:
-                runs.setdefault(model, []).append(train_and_score(cfg, run_dir, model, seed, budget, root, labels))
-            finally:
-                release_run(run_dir)
+            with run_claimed(run_dir) as mine:
+                if mine:
+                    runs.setdefault(model, []).append(train_and_score(cfg, run_dir, model, seed, budget, root, labels))
     if st.get("retime", True):
         retime(cfg, out, root, runs)
     return {"budget": budget, "runs": runs, "aggregate": aggregate(runs)}

@@ -7,6 +7,8 @@ another live process holds. A lock whose process is gone (killed, a lost machine
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -43,3 +45,18 @@ def release_run(run_dir: Path) -> None:
             lock.unlink()
     except (OSError, ValueError):
         pass
+
+
+@contextmanager
+def run_claimed(run_dir: Path) -> Iterator[bool]:
+    """``with run_claimed(run_dir) as mine:`` -- True while this process holds ``run_dir`` (released on the way
+    out, whatever ends the block); False, with a line naming the holder, when another live process trains it."""
+    holder = claim_run(run_dir)
+    if holder:
+        print(f"== {run_dir} is being trained by process {holder}: skipped here (not in this table)")
+        yield False
+        return
+    try:
+        yield True
+    finally:
+        release_run(run_dir)

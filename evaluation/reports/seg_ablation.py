@@ -27,7 +27,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from datasets.errors import ConfigError, DataError
 from datasets.labelme import DEFAULT_CLASS_NAMES
 from evaluation.reports.paper_measures import validation_curve
-from evaluation.reports.run_lock import claim_run, release_run
+from evaluation.reports.run_lock import run_claimed
 from evaluation.reports.segmentation import (
     VARIANT_NAMES,
     _pct,
@@ -291,11 +291,9 @@ def run(cfg: DictConfig) -> Path:
                     ckpt = Path(json.loads(cache.read_text())["checkpoint"])
                     per_run.setdefault(name, []).append(score_run(name, int(seed), ckpt, samples, rc, cache))
                     continue
-                holder = claim_run(run_dir)
-                if holder:
-                    print(f"== {run_dir} is being trained by process {holder}: skipped here (not in this table)")
-                    continue
-                try:
+                with run_claimed(run_dir) as mine:
+                    if not mine:
+                        continue
                     print(f"== training {name} seed {seed} -> {run_dir}")
                     same_data = [f"data.root={rc.eval.data_root}"]  # train on the data set that is scored
                     threads = [f"torch_threads={cfg.torch_threads}"] if cfg.get("torch_threads") else []
@@ -305,8 +303,6 @@ def run(cfg: DictConfig) -> Path:
                         run_dir,
                     )
                     per_run.setdefault(name, []).append(score_run(name, int(seed), ckpt, samples, rc, cache))
-                finally:
-                    release_run(run_dir)
     order = [n for n in rc.variants if n in per_run] + [n for n in per_run if n not in rc.variants]
     agg = aggregate({n: per_run[n] for n in order})
     from evaluation.reports.paper_measures import curve_status, render_curves
