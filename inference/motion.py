@@ -171,6 +171,8 @@ class MotionPlanner:
                 ends[0] = self.p.box_exit_speed_m_s
             if what in EMPTY_RISES and self.p.empty_rise_speed_m_s > 0 and ends[0] is not None:
                 ends[0] = self.p.empty_rise_speed_m_s
+            if what == "transfer" and self.p.lift_off_speed_m_s > 0 and ends[0] is not None:
+                ends[0] = self.p.lift_off_speed_m_s
             ends = tuple(ends)
             traj, report = retime_checked(traj, self.limits, self.planner.tcp, end_speed=ends)
             k = self.p.shape_end_ratio

@@ -50,6 +50,9 @@ class MotionParams:
     # (``push_back``: the closed fingers beside the pushed drug) and of a recovery (the jaws opened, nothing held);
     # 0 = end_speed_m_s
     empty_rise_speed_m_s: float = 0.0
+    # not in the paper, with time_optimal: the TCP cap on the transfer's first segment, the lift-off with the drug
+    # in the jaws, where a grasp can slip; 0 = end_speed_m_s (the descent and the set-down keep end_speed_m_s)
+    lift_off_speed_m_s: float = 0.0
     # > 0: the set-down into the box is a guarded move: where the TCP lags its reference by this much (the fingers
     # or the drug met the drugs already in the box) the arm stops and releases there; 0 = the tracking fault
     set_down_guard_m: float = 0.0

@@ -103,6 +103,37 @@ def test_mixed_knot_heights_find_a_faster_transfer_over_a_pile_in_the_box(setup)
     assert lift == pytest.approx(m.p.lift_m) and set_down > m.p.set_down_m + 0.01  # the mixed pair
 
 
+def test_the_lift_off_may_have_its_own_cap_and_the_set_down_keeps_the_end_cap(setup):
+    """``motion.lift_off_speed_m_s``: the transfer's first segment (the lift-off, the drug in the jaws) is capped at
+    this TCP speed instead of ``end_speed_m_s``; the set-down keeps ``end_speed_m_s`` and the path its ends."""
+    import dataclasses
+
+    from inference.kinematics import pose, top_down
+
+    cell, pipe = setup
+    m = pipe.motion
+    saved = m.p
+    T = m.grasp_pose_world(pose([0.0, 0.0, 0.03], top_down(0.3)))
+
+    def tcp_speed(traj, t0, t1):
+        t = np.linspace(t0, t1, 200)
+        P = (m.T_world_base @ m.kin.forward(traj.sample(t)[0]))[:, :3, 3]
+        return float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1) / np.diff(t)))
+
+    try:
+        m.p = dataclasses.replace(saved, end_speed_m_s=0.15, lift_off_speed_m_s=0.0)
+        same = m.pick(cell.q, T).transfer
+        m.p = dataclasses.replace(saved, end_speed_m_s=0.15, lift_off_speed_m_s=0.05)
+        slow = m.pick(cell.q, T).transfer
+    finally:
+        m.p = saved
+    assert slow.duration > same.duration + 0.05
+    assert check_trajectory(slow, m.limits, m.planner.tcp).ok
+    assert tcp_speed(slow, 0.0, slow.knots[1]) <= 0.05 * 1.02 < tcp_speed(same, 0.0, same.knots[1])
+    assert tcp_speed(slow, slow.knots[2], slow.duration) <= 0.15 * 1.02
+    np.testing.assert_allclose(slow.sample([slow.duration])[0], same.sample([same.duration])[0], atol=1e-9)
+
+
 def test_the_rise_out_of_the_box_after_a_release_may_fly_faster_than_the_descent(setup):
     """``motion.box_exit_speed_m_s``: an approach that starts in the box caps its first segment (the rise out of
     it, jaws open) at this TCP speed instead of ``end_speed_m_s``; the descent onto the drug keeps the slow cap
