@@ -8,8 +8,8 @@
 #   nohup scripts/table2_study.sh > outputs/table2.log 2>&1 &
 # JOBS=N trains N runs at a time, each process at THREADS (default 1 when N > 1) claiming the next run nobody
 # holds (runs/<run>/.lock names the live process training it; a dead holder's lock is taken over), then renders
-# the table once all are done. On 2 cores two runs at one thread each are ~2x the throughput of one at two
-# (stop 35: YOLOv5 44 steps a minute each side by side, YOLO-EASB 45 alone at two threads):
+# the table once all are done. On 2 cores two runs at one thread each gave ~1.2x the throughput of one at two
+# (stop 36: YOLOv5 29-36 and YOLO-EASB 18-20 steps a minute side by side; YOLO-EASB alone at two threads: 45):
 #   JOBS=2 nohup scripts/table2_study.sh > outputs/table2.log 2>&1 &
 # SEEDS="0 1" and VARIANTS="'YOLOv5','YOLO-EASB'" (quoted row names) restrict what this call trains.
 set -euo pipefail
