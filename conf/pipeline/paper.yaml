@@ -87,7 +87,7 @@ motion:                       # heights chosen by measurement (issue 10: outputs
   empty_rise_speed_m_s: 0.25  # with time_optimal, not in the paper: the same for the rise at the start of the push's
                               # way back (closed fingers beside the pushed drug) and of a recovery (jaws opened)
   lift_off_speed_m_s: 0.0     # with time_optimal, not in the paper: TCP cap on the transfer's lift-off (the drug in
-                              # the jaws); 0 = end_speed_m_s. Not benchmarked yet (stop 36: 0.10 is the next test)
+                              # the jaws); 0 = end_speed_m_s; 0.10 measured in stop 37: no fewer slips, slower (README)
   shape_end_ratio: 1.0        # with time_optimal: also try each 3-5-3 path with its end segment times x this (a
                               # flatter path through the same waypoints), taken where faster and clear of the rims
                               # and the pile (MotionPlanner.fingers_clear); 1 = the planner's own path only
