@@ -191,6 +191,8 @@ class EpisodeRunner:
                 self._recover(rec)
                 return
         robot.open_gripper(target.grasp3d.opening_m)  # (there already: returns at once)
+        if hasattr(self.cell, "grasp_truth"):
+            a.truth = self.cell.grasp_truth(self.motion.T_world_base @ robot.state().T_base_tcp)
         opening = robot.close_gripper()
         held = self._held_now(target.instance.group_id if target.instance is not None else None, opening)
         if held is None:

@@ -29,6 +29,7 @@ class Attempt:
     timings_ms: dict = field(default_factory=dict)
     plan: dict = field(default_factory=dict)  # per trajectory: duration, planning wall s, waypoints
     faults: list = field(default_factory=list)
+    truth: dict = field(default_factory=dict)  # the simulator's view of the grasp as the jaws close (SimCell.grasp_truth)
 
 
 @dataclass

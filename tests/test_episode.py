@@ -129,6 +129,8 @@ def test_oracle_episode_on_the_mujoco_cell(tmp_path):
     assert ep["removed"] >= 8 and ep["successes"] >= 8
     assert (tmp_path / "summary.md").read_text().count("Table 5") == 1
     assert list((tmp_path / "rrd").glob("*.rrd"))
+    grasps = [a for a in read_jsonl(tmp_path / "attempts.jsonl") if a["kind"] == "grasp" and a["success"]]
+    assert grasps and all(a["truth"]["group"] == a["held_group"] for a in grasps)  # the forensics name the drug held
 
 
 @pytest.mark.slow

@@ -170,6 +170,14 @@ def test_oracle_pick_of_an_isolated_box(cell):
     q_above = _ik_near(kin, T_above, robot.state().q)
     q_grasp = _ik_near(kin, T_grasp, q_above)
     z0 = cell.drug_positions()[0, 2]
+    truth = cell.grasp_truth(grasp.T_world_tcp)  # the forensics of an attempt (Attempt.truth): the TCP in the box
+    half, local = np.asarray(truth["half_mm"]), np.asarray(truth["tcp_in_drug_mm"])
+    assert truth["group"] == inst["group_id"] and truth["outside_mm"] == 0.0 and np.all(np.abs(local) <= half)
+    across = int(np.argmax(np.abs(truth["jaw_axis_in_drug"])))  # the jaws close across the box's width, not its length
+    assert half[across] == min(half[:2])
+    off = grasp.T_world_tcp.copy()
+    off[0, 3] += 0.2
+    assert cell.grasp_truth(off)["outside_mm"] > 100
     robot.open_gripper(grasp.opening_m)
     for step in (q_above, q_grasp):
         res = robot.move_joints(step)

@@ -238,6 +238,31 @@ class SimCell:
         """(n, 3) world centres of drugs 1..n."""
         return drug_poses(self.model, self.data, len(self.placements))[:, :3]
 
+    def grasp_truth(self, T_world_tcp: np.ndarray) -> dict:
+        """The simulator's view of a grasp about to close, for failure forensics (the attempt's ``truth``): the
+        drug in the tray nearest the TCP (distance from the TCP to its body box), the TCP in that drug's body
+        frame, the drug's half extents, and the jaws' closing axis (the TCP's y) in the body frame, all in mm /
+        unit vectors. A miss with |offset| beyond a half extent across the jaws was aimed off the drug; one with
+        the TCP above the drug's top was aimed too high. Empty with no drug in the tray."""
+        T = np.asarray(T_world_tcp, float)
+        poses = drug_poses(self.model, self.data, len(self.placements))
+        best = None
+        for k in self.objects_in_tray():
+            R = np.zeros(9)
+            mujoco.mju_quat2Mat(R, poses[k - 1, 3:])
+            R = R.reshape(3, 3)
+            local = R.T @ (T[:3, 3] - poses[k - 1, :3])
+            half = np.asarray(self.placements[k - 1].spec.half_extents_m, float)
+            outside = float(np.linalg.norm(np.maximum(np.abs(local) - half, 0.0)))
+            if best is None or outside < best[0]:
+                best = (outside, k, local, half, R.T @ T[:3, 1])
+        if best is None:
+            return {}
+        outside, k, local, half, jaw = best
+        return {"group": k, "class": self.placements[k - 1].spec.short,
+                "tcp_in_drug_mm": np.round(1000 * local, 1).tolist(), "half_mm": np.round(1000 * half, 1).tolist(),
+                "jaw_axis_in_drug": np.round(jaw, 3).tolist(), "outside_mm": round(1000 * outside, 1)}
+
     def held_object(self) -> int | None:
         """group_id of the drug held between both pads of jaws that squeeze, else None. Open jaws that brush a
         drug with both pads (at the release, among the drugs already in the box) hold nothing."""
