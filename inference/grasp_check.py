@@ -201,3 +201,16 @@ def order_by_finger_clearance(
             if moved is not None:
                 return [moved, *out], ["", *why]
     return out, why
+
+
+def centre_first(grasps: list, mask: np.ndarray) -> list:
+    """The candidates ordered by the distance of their centre from the mask's centroid, nearest first (a stable
+    sort: equally near ones keep the network's order). For a target whose top tilts (``grasp.tilted_centre_deg``,
+    not in the paper): the pads meet a tilted drug on its edges, and an off-centre grip turns it out of the jaws.
+    Stop 37's forensics of 50 learned episodes (``Attempt.truth``): 16 of the 24 failed grasps closed on a drug
+    tilted > 17 deg across the jaws at > 45 % of its half-length from its centre, against 17 of 132 that held."""
+    ys, xs = np.nonzero(mask)
+    if not len(xs) or len(grasps) < 2:
+        return list(grasps)
+    c = np.array([xs.mean(), ys.mean()])
+    return sorted(grasps, key=lambda g: float(np.linalg.norm(np.asarray(g.center_px, float) - c)))

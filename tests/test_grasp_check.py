@@ -7,6 +7,7 @@ import pytest
 
 from inference.grasp_check import (
     FingerCheck,
+    centre_first,
     chord_px,
     finger_block,
     finger_clearance,
@@ -207,13 +208,14 @@ def test_the_pipeline_tries_free_candidates_first_and_draws_the_wider_top_k():
 
     p = SimpleNamespace(frame=SimpleNamespace(depth_m=depth, K=K), image=np.zeros((200, 200, 3), np.uint8))
     inst = SimpleNamespace(mask=mask)
-    on = SimpleNamespace(perception="learned", top_k=3, sr_where="off", detector=Det(),
+    on = SimpleNamespace(perception="learned", top_k=3, sr_where="off", detector=Det(), tilted_centre_deg=0.0,
                          finger_check=FingerCheck(top_k=10, min_distance=5, threshold=0.05))  # fmt: skip
     on._detected = lambda p_, i_: Pipeline._detected(on, p_, i_)
     got = Pipeline._grasps_on(on, p, inst)
     assert on.detector.asked == (10, {"min_distance": 5, "threshold": 0.05})
     assert [g.center_px[1] for g in got] == [120, 140, 50]
-    off = SimpleNamespace(perception="learned", top_k=3, sr_where="off", detector=Det(), finger_check=None)
+    off = SimpleNamespace(perception="learned", top_k=3, sr_where="off", detector=Det(), finger_check=None,
+                          tilted_centre_deg=0.0)
     off._detected = lambda p_, i_: Pipeline._detected(off, p_, i_)
     assert [g.center_px[1] for g in Pipeline._grasps_on(off, p, inst)] == [50, 70, 120]
     assert off.detector.asked == (3, None)
@@ -227,3 +229,35 @@ def test_the_config_block_sets_any_field_and_names_an_unknown_key():
     assert (chk.top_k, chk.finger_thickness_m, chk.jaw_size_m) == (7, 0.0125, 0.02)
     with pytest.raises(ConfigError, match="topk"):
         FingerCheck.from_config({"enabled": True, "topk": 7})
+
+
+def test_on_a_tilted_target_the_candidates_nearest_the_centre_go_first():
+    """pipeline.grasp.tilted_centre_deg: a box whose top tilts 27 deg (across x) gets the network's candidates
+    nearest its mask's centre first; the same box lying flat, or the option off, keeps the network's order."""
+    from types import SimpleNamespace
+
+    from inference.pipeline import Pipeline
+
+    mask, depth = scene(None)  # the box's mask spans v 40..159: centre v 99.5
+    tilted = depth.copy()
+    u = np.broadcast_to(np.arange(200.0), depth.shape)
+    tilted[mask] = 0.62 + 0.5e-3 * (u[mask] - 100)  # 0.5 mm deeper per px (~1 mm): atan(0.5) = 27 deg
+    cands = [grasp(50), grasp(140), grasp(95), grasp(104)]
+    assert [g.center_px[1] for g in centre_first(cands, mask)] == [95, 104, 140, 50]  # 4.5, 4.5, 40.5, 49.5 px
+    assert centre_first(cands[:1], mask) == cands[:1]
+
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # looking straight down from 0.65 m above the floor
+    T[2, 3] = 0.65
+
+    def ranked(d, deg, perception="learned"):
+        p = SimpleNamespace(frame=SimpleNamespace(depth_m=d, K=K, T_world_cam=T), image=np.zeros((200, 200, 3)))
+        pipe = SimpleNamespace(perception=perception, finger_check=None, tilted_centre_deg=deg)
+        pipe._detected = lambda p_, i_: list(cands)  # the network's (or the oracle's) candidates, in its order
+        return [g.center_px[1] for g in Pipeline._grasps_on(pipe, p, SimpleNamespace(mask=mask))]
+
+    assert ranked(tilted, 15.0) == [95, 104, 140, 50]  # nearest the centre first
+    assert ranked(tilted, 30.0) == [50, 140, 95, 104]  # tilted less than the threshold
+    assert ranked(tilted, 15.0, "oracle") == [50, 140, 95, 104]  # learned perception only
+    assert ranked(depth, 15.0) == [50, 140, 95, 104]  # lying flat: the network's order
+    assert ranked(tilted, 0.0) == [50, 140, 95, 104]  # off
