@@ -203,14 +203,22 @@ def order_by_finger_clearance(
     return out, why
 
 
-def centre_first(grasps: list, mask: np.ndarray) -> list:
-    """The candidates ordered by the distance of their centre from the mask's centroid, nearest first (a stable
-    sort: equally near ones keep the network's order). For a target whose top tilts (``grasp.tilted_centre_deg``,
-    not in the paper): the pads meet a tilted drug on its edges, and an off-centre grip turns it out of the jaws.
-    Stop 37's forensics of 50 learned episodes (``Attempt.truth``): 16 of the 24 failed grasps closed on a drug
-    tilted > 17 deg across the jaws at > 45 % of its half-length from its centre, against 17 of 132 that held."""
+
+def slide_to_centre(g: Grasp2D, mask: np.ndarray, min_px: float = 4.0) -> Grasp2D | None:
+    """``g`` slid along its jaws (perpendicular to the closing line, i.e. along the drug's body) to the point
+    nearest the mask's centroid; None when that is less than ``min_px`` away or off the mask. Not in the paper
+    (``grasp.centre_slide``): the network's best peaks lie at about half a drug's half-length from its centre,
+    and the pads of a grip there let a drug that is leaning on a neighbour turn out of the jaws. Stop 37's
+    forensics of the failed piles of 50 learned episodes (``Attempt.truth``): on drugs tilted more than 17 deg
+    across the jaws, 16 of 33 grips beyond 45 % of the half-length failed, 1 of 11 within 25 %."""
     ys, xs = np.nonzero(mask)
-    if not len(xs) or len(grasps) < 2:
-        return list(grasps)
-    c = np.array([xs.mean(), ys.mean()])
-    return sorted(grasps, key=lambda g: float(np.linalg.norm(np.asarray(g.center_px, float) - c)))
+    if not len(xs):
+        return None
+    n = np.array([-math.sin(g.angle_rad), math.cos(g.angle_rad)])
+    c = np.asarray(g.center_px, float)
+    off = float((np.array([xs.mean(), ys.mean()]) - c) @ n)
+    u, v = c + off * n
+    h, w = mask.shape
+    if abs(off) < min_px or not (0 <= round(u) < w and 0 <= round(v) < h and mask[int(round(v)), int(round(u))]):
+        return None
+    return Grasp2D((float(u), float(v)), g.angle_rad, g.width_px, g.score, g.jaw_size_px)

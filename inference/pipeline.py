@@ -31,7 +31,7 @@ import numpy as np
 from datasets.errors import ConfigError
 
 from .camera import Frame
-from .grasp_check import FingerCheck, centre_first, order_by_finger_clearance
+from .grasp_check import FingerCheck, finger_block, order_by_finger_clearance, slide_to_centre
 from .grasp_pose import (
     Grasp2D,
     Grasp3D,
@@ -146,7 +146,7 @@ class Pipeline:
         self.tray_size_m = g.get("tray_size_m")  # inner floor (world frame, centred at the origin); None = no check
         self.wall_clearance_m = float(g.get("wall_clearance_m", 0.004))
         self.defer_tilt_deg = float(g.get("defer_tilt_deg", 0.0))
-        self.tilted_centre_deg = float(g.get("tilted_centre_deg", 0.0))
+        self.centre_slide = bool(g.get("centre_slide", False))
         self.equator_tolerance_m = float(g.get("equator_tolerance_m", 0.003))
         self.min_insertion_m = float(g.get("min_insertion_m", 0.0))
         self.jaw = JawGeometry(top_continuation_m=float(g.get("top_continuation_m", 0.0)))
@@ -299,11 +299,10 @@ class Pipeline:
         if chk is not None and inst is not None and found:
             found, _ = order_by_finger_clearance(found, inst.mask, p.frame.depth_m, p.frame.K, chk)
             found = found[: self.top_k]
-        if self.tilted_centre_deg > 0 and inst is not None and len(found) > 1 and self.perception != "oracle":
-            f = p.frame
-            tilt = top_tilt_deg(inst.mask, f.depth_m, f.K, f.T_world_cam)
-            if tilt is not None and tilt > self.tilted_centre_deg:
-                found = centre_first(found, inst.mask)
+        if self.centre_slide and inst is not None and found and self.perception != "oracle":
+            slid = slide_to_centre(found[0], inst.mask)  # ours: the best candidate at the body's centre, tried
+            if slid is not None and not finger_block(slid, inst.mask, p.frame.depth_m, p.frame.K):  # first
+                found = [slid, *found]
         return found
 
     def _detected(self, p: Perception, inst: Instance | None) -> list[Grasp2D]:

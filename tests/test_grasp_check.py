@@ -7,11 +7,11 @@ import pytest
 
 from inference.grasp_check import (
     FingerCheck,
-    centre_first,
     chord_px,
     finger_block,
     finger_clearance,
     order_by_finger_clearance,
+    slide_to_centre,
     slides,
 )
 from inference.grasp_pose import Grasp2D
@@ -208,14 +208,14 @@ def test_the_pipeline_tries_free_candidates_first_and_draws_the_wider_top_k():
 
     p = SimpleNamespace(frame=SimpleNamespace(depth_m=depth, K=K), image=np.zeros((200, 200, 3), np.uint8))
     inst = SimpleNamespace(mask=mask)
-    on = SimpleNamespace(perception="learned", top_k=3, sr_where="off", detector=Det(), tilted_centre_deg=0.0,
+    on = SimpleNamespace(perception="learned", top_k=3, sr_where="off", detector=Det(), centre_slide=False,
                          finger_check=FingerCheck(top_k=10, min_distance=5, threshold=0.05))  # fmt: skip
     on._detected = lambda p_, i_: Pipeline._detected(on, p_, i_)
     got = Pipeline._grasps_on(on, p, inst)
     assert on.detector.asked == (10, {"min_distance": 5, "threshold": 0.05})
     assert [g.center_px[1] for g in got] == [120, 140, 50]
     off = SimpleNamespace(perception="learned", top_k=3, sr_where="off", detector=Det(), finger_check=None,
-                          tilted_centre_deg=0.0)
+                          centre_slide=False)
     off._detected = lambda p_, i_: Pipeline._detected(off, p_, i_)
     assert [g.center_px[1] for g in Pipeline._grasps_on(off, p, inst)] == [50, 70, 120]
     assert off.detector.asked == (3, None)
@@ -231,33 +231,30 @@ def test_the_config_block_sets_any_field_and_names_an_unknown_key():
         FingerCheck.from_config({"enabled": True, "topk": 7})
 
 
-def test_on_a_tilted_target_the_candidates_nearest_the_centre_go_first():
-    """pipeline.grasp.tilted_centre_deg: a box whose top tilts 27 deg (across x) gets the network's candidates
-    nearest its mask's centre first; the same box lying flat, or the option off, keeps the network's order."""
+
+def test_the_best_candidate_slid_to_the_bodys_centre_is_tried_first_where_its_fingers_are_free():
+    """pipeline.grasp.centre_slide: the network's best candidate, moved along its jaws to the mask's centre
+    (v 99.5 on the box of ``scene``), goes first and the network's own follow; not where a neighbour stands in a
+    finger footprint there, not for a candidate already at the centre, not with the option off or the oracle."""
     from types import SimpleNamespace
 
     from inference.pipeline import Pipeline
 
-    mask, depth = scene(None)  # the box's mask spans v 40..159: centre v 99.5
-    tilted = depth.copy()
-    u = np.broadcast_to(np.arange(200.0), depth.shape)
-    tilted[mask] = 0.62 + 0.5e-3 * (u[mask] - 100)  # 0.5 mm deeper per px (~1 mm): atan(0.5) = 27 deg
-    cands = [grasp(50), grasp(140), grasp(95), grasp(104)]
-    assert [g.center_px[1] for g in centre_first(cands, mask)] == [95, 104, 140, 50]  # 4.5, 4.5, 40.5, 49.5 px
-    assert centre_first(cands[:1], mask) == cands[:1]
+    g = slide_to_centre(grasp(50), scene(None)[0])
+    assert np.allclose(g.center_px, (100.0, 99.5)) and (g.angle_rad, g.width_px) == (0.0, 36.0)
+    assert slide_to_centre(grasp(98), scene(None)[0]) is None  # already within 4 px of the centre
+    cands = [grasp(50), grasp(140)]
 
-    T = np.eye(4)
-    T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # looking straight down from 0.65 m above the floor
-    T[2, 3] = 0.65
-
-    def ranked(d, deg, perception="learned"):
-        p = SimpleNamespace(frame=SimpleNamespace(depth_m=d, K=K, T_world_cam=T), image=np.zeros((200, 200, 3)))
-        pipe = SimpleNamespace(perception=perception, finger_check=None, tilted_centre_deg=deg)
+    def tried(neighbour=False, slide=True, perception="learned"):
+        mask, depth = scene(None)
+        if neighbour:
+            depth[90:110, 122:140] = 0.60  # a taller neighbour 2 px right of the box, beside its centre
+        p = SimpleNamespace(frame=SimpleNamespace(depth_m=depth, K=K), image=np.zeros((200, 200, 3), np.uint8))
+        pipe = SimpleNamespace(perception=perception, finger_check=None, centre_slide=slide)
         pipe._detected = lambda p_, i_: list(cands)  # the network's (or the oracle's) candidates, in its order
         return [g.center_px[1] for g in Pipeline._grasps_on(pipe, p, SimpleNamespace(mask=mask))]
 
-    assert ranked(tilted, 15.0) == [95, 104, 140, 50]  # nearest the centre first
-    assert ranked(tilted, 30.0) == [50, 140, 95, 104]  # tilted less than the threshold
-    assert ranked(tilted, 15.0, "oracle") == [50, 140, 95, 104]  # learned perception only
-    assert ranked(depth, 15.0) == [50, 140, 95, 104]  # lying flat: the network's order
-    assert ranked(tilted, 0.0) == [50, 140, 95, 104]  # off
+    assert tried() == [99.5, 50, 140]
+    assert tried(neighbour=True) == [50, 140]  # a finger at v 99.5 would land on the neighbour
+    assert tried(slide=False) == [50, 140]
+    assert tried(perception="oracle") == [50, 140]

@@ -54,9 +54,9 @@ grasp:
   jaw_class_shapes: [cylinder]   # re-name only these shapes: a box's gap depends on the faces the pads met
                                  # (with [box, cylinder], 3 of 4 judged box re-names were wrong in 50 episodes)
   defer_tilt_deg: 20.0        # drugs whose top tilts more (leaning on a neighbour) are tried last; 0 = off
-  tilted_centre_deg: 0.0      # not in the paper, learned perception: on a target whose top tilts more than this,
-                              # the net's candidates are tried nearest the mask's centre first (an off-centre grip
-                              # turns a tilted drug out of the jaws: stop 37's forensics); 0 = the net's order
+  centre_slide: false         # not in the paper, learned perception: the net's best candidate slid along its jaws to
+                              # the mask's centre is tried first, where its finger footprints are free in the depth
+                              # (an off-centre grip lets a leaning drug turn out of the jaws: stop 37's forensics)
   oracle_recheck_footprints: true  # perception=oracle: redo the labels' finger test without the target's own
                               # pixels (its side faces, seen in perspective, block even a lone drug)
   oracle_end_caps: true       # perception=oracle: add end-cap grasps of lying short cylinders (inference/oracle_grasps.py)
