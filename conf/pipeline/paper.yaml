@@ -54,9 +54,11 @@ grasp:
   jaw_class_shapes: [cylinder]   # re-name only these shapes: a box's gap depends on the faces the pads met
                                  # (with [box, cylinder], 3 of 4 judged box re-names were wrong in 50 episodes)
   defer_tilt_deg: 20.0        # drugs whose top tilts more (leaning on a neighbour) are tried last; 0 = off
-  centre_slide: false         # not in the paper, learned perception: the net's best candidate slid along its jaws to
+  centre_slide: true          # not in the paper, learned perception: the net's best candidate slid along its jaws to
                               # the mask's centre is tried first, where its finger footprints are free in the depth
-                              # (an off-centre grip lets a leaning drug turn out of the jaws: stop 37's forensics)
+                              # (an off-centre grip lets a leaning drug turn out of the jaws: stop 37's forensics).
+                              # 100 learned piles, off / on: 95.7 / 96.0 % grasp success, 97.2 / 98.3 % declutter,
+                              # 13 / 4 drugs lost (README, "The best candidate slid to the body's centre")
   oracle_recheck_footprints: true  # perception=oracle: redo the labels' finger test without the target's own
                               # pixels (its side faces, seen in perspective, block even a lone drug)
   oracle_end_caps: true       # perception=oracle: add end-cap grasps of lying short cylinders (inference/oracle_grasps.py)

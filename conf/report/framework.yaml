@@ -18,6 +18,7 @@ match_iou: 0.5              # a selected mask is a drug when its IoU with that d
 pipeline_overrides:         # Hydra overrides every row's pipeline is composed with. Table 4 judges the paper's
   - pipeline.grasp.wall_turn=false  # method by labelled rectangles; the wall turn (ours, on in the cell) picks
                             # drugs along the wall whose labels hold no positive (README, "turned a quarter")
+  - pipeline.grasp.centre_slide=false  # ours too (on in the cell): Table 4 scores the network's own candidates
 rows:                       # row name -> conf/pipeline/<name>.yaml, or {pipeline, models: {role: card}}
   IAFFGA: grasp_only        # the letterboxed full scene; the pipeline names the scene-trained iaffga_scene.json
   YOLO-EASB + IAFFGA: no_sr
