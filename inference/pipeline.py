@@ -293,7 +293,8 @@ class Pipeline:
     def _grasps_on(self, p: Perception, inst: Instance | None) -> list[Grasp2D]:
         """The grasp candidates on ``inst`` (None: on the full scene), best first: the network's ``top_k``, or
         with ``grasp.depth_check`` its wider top-k with the candidates whose finger footprints are free in the
-        depth image first (``inference.grasp_check``), at most ``top_k`` of them tried."""
+        depth image first (``inference.grasp_check``), at most ``top_k`` of them tried; with ``grasp.centre_slide``
+        the best one slid along its jaws to the mask's centre goes first where its fingers are free."""
         found = self._detected(p, inst)
         chk = self.finger_check
         if chk is not None and inst is not None and found:
