@@ -160,19 +160,25 @@ def finger_block(
     return finger_clearance(g, mask, depth_m, K, check)[1]
 
 
+def _along_jaws(g: Grasp2D) -> np.ndarray:
+    """The unit vector along the jaws (perpendicular to the closing line), in pixels."""
+    return np.array([-math.sin(g.angle_rad), math.cos(g.angle_rad)])
+
+
+def _slid(g: Grasp2D, mask: np.ndarray, off_px: float) -> Grasp2D | None:
+    """``g`` moved ``off_px`` along its jaws; None when its centre leaves ``mask``."""
+    u, v = np.asarray(g.center_px, float) + off_px * _along_jaws(g)
+    h, w = mask.shape
+    if not (0 <= round(u) < w and 0 <= round(v) < h and mask[int(round(v)), int(round(u))]):
+        return None
+    return Grasp2D((float(u), float(v)), g.angle_rad, g.width_px, g.score, g.jaw_size_px)
+
+
 def slides(g: Grasp2D, mask: np.ndarray, offsets_px) -> list[Grasp2D]:
     """``g`` moved along its jaws (perpendicular to the closing line) by each offset, nearest first, both ways;
     only those whose centre stays on ``mask``."""
-    n = np.array([-math.sin(g.angle_rad), math.cos(g.angle_rad)])
-    h, w = mask.shape
-    out = []
-    for off in sorted(
-        {s * abs(float(o)) for o in offsets_px for s in (1.0, -1.0)}, key=lambda o: (abs(o), -o)
-    ):
-        u, v = np.asarray(g.center_px, float) + off * n
-        if 0 <= round(u) < w and 0 <= round(v) < h and mask[int(round(v)), int(round(u))]:
-            out.append(Grasp2D((float(u), float(v)), g.angle_rad, g.width_px, g.score, g.jaw_size_px))
-    return out
+    offsets = sorted({s * abs(float(o)) for o in offsets_px for s in (1.0, -1.0)}, key=lambda o: (abs(o), -o))
+    return [m for m in (_slid(g, mask, off) for off in offsets) if m is not None]
 
 
 def order_by_finger_clearance(
@@ -203,7 +209,6 @@ def order_by_finger_clearance(
     return out, why
 
 
-
 def slide_to_centre(g: Grasp2D, mask: np.ndarray, min_px: float = 4.0) -> Grasp2D | None:
     """``g`` slid along its jaws (perpendicular to the closing line, i.e. along the drug's body) to the point
     nearest the mask's centroid; None when that is less than ``min_px`` away or off the mask. Not in the paper
@@ -214,11 +219,14 @@ def slide_to_centre(g: Grasp2D, mask: np.ndarray, min_px: float = 4.0) -> Grasp2
     ys, xs = np.nonzero(mask)
     if not len(xs):
         return None
-    n = np.array([-math.sin(g.angle_rad), math.cos(g.angle_rad)])
-    c = np.asarray(g.center_px, float)
-    off = float((np.array([xs.mean(), ys.mean()]) - c) @ n)
-    u, v = c + off * n
-    h, w = mask.shape
-    if abs(off) < min_px or not (0 <= round(u) < w and 0 <= round(v) < h and mask[int(round(v)), int(round(u))]):
-        return None
-    return Grasp2D((float(u), float(v)), g.angle_rad, g.width_px, g.score, g.jaw_size_px)
+    off = float((np.array([xs.mean(), ys.mean()]) - np.asarray(g.center_px, float)) @ _along_jaws(g))
+    return _slid(g, mask, off) if abs(off) >= min_px else None
+
+
+def with_centre_slide(grasps: list[Grasp2D], mask: np.ndarray, depth_m: np.ndarray, K) -> list[Grasp2D]:
+    """``grasps`` with the first one slid to the mask's centre (``slide_to_centre``) put in front, where both
+    its finger footprints are free in the depth (``finger_block``); else ``grasps`` as they are."""
+    slid = slide_to_centre(grasps[0], mask) if grasps else None
+    if slid is None or finger_block(slid, mask, depth_m, K):
+        return list(grasps)
+    return [slid, *grasps]

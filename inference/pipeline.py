@@ -31,7 +31,7 @@ import numpy as np
 from datasets.errors import ConfigError
 
 from .camera import Frame
-from .grasp_check import FingerCheck, finger_block, order_by_finger_clearance, slide_to_centre
+from .grasp_check import FingerCheck, order_by_finger_clearance, with_centre_slide
 from .grasp_pose import (
     Grasp2D,
     Grasp3D,
@@ -300,10 +300,8 @@ class Pipeline:
         if chk is not None and inst is not None and found:
             found, _ = order_by_finger_clearance(found, inst.mask, p.frame.depth_m, p.frame.K, chk)
             found = found[: self.top_k]
-        if self.centre_slide and inst is not None and found and self.perception != "oracle":
-            slid = slide_to_centre(found[0], inst.mask)  # ours: the best candidate at the body's centre, tried
-            if slid is not None and not finger_block(slid, inst.mask, p.frame.depth_m, p.frame.K):  # first
-                found = [slid, *found]
+        if self.centre_slide and inst is not None and self.perception != "oracle":  # ours
+            found = with_centre_slide(found, inst.mask, p.frame.depth_m, p.frame.K)
         return found
 
     def _detected(self, p: Perception, inst: Instance | None) -> list[Grasp2D]:
